@@ -1,0 +1,6 @@
+//! Structure of a packing, from a frame alone: the same code serves the live summary of a
+//! run and the replay of a recording.
+
+pub mod packing;
+pub mod report;
+pub mod structure;

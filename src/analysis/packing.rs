@@ -1,0 +1,315 @@
+//! Packing density per height level, computed exactly: the volume of each sphere inside each
+//! slab (integrated spherical caps), minus, for every overlapping pair, the part of their
+//! lens inside the slab, so that overlapping volume is counted once.
+//!
+//! The lens cross-section at height z is the intersection of the two spheres' discs, whose
+//! area is closed-form; its integral over the slab is done by composite Gauss-Legendre
+//! quadrature, accurate to about 1e-10 of the lens volume.
+
+use crate::frame::{Contact, Frame, Particles};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Level {
+    pub z_min_m: f64,
+    pub z_max_m: f64,
+    pub packing_density: f64,
+    /// Particles whose centre lies in the level.
+    pub particles: usize,
+    /// Packing density of each material's spheres alone (lenses between unlike materials
+    /// split half and half).
+    pub by_material: Vec<f64>,
+}
+
+/// Volume of the sphere of centre height `c`, radius `r` lying in the slab [z0, z1] [m^3].
+pub fn sphere_in_slab(c: f64, r: f64, z0: f64, z1: f64) -> f64 {
+    let u0 = (z0 - c).clamp(-r, r);
+    let u1 = (z1 - c).clamp(-r, r);
+    let prim = |u: f64| r * r * u - u * u * u / 3.0;
+    PI * (prim(u1) - prim(u0))
+}
+
+/// Area of the intersection of two discs of radii `r1`, `r2` whose centres are `d` apart.
+pub fn disc_intersection(r1: f64, r2: f64, d: f64) -> f64 {
+    if r1 <= 0.0 || r2 <= 0.0 || d >= r1 + r2 {
+        return 0.0;
+    }
+    if d <= (r1 - r2).abs() {
+        return PI * r1.min(r2).powi(2);
+    }
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let k = ((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
+        .max(0.0)
+        .sqrt();
+    r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k
+}
+
+const GAUSS_X: [f64; 8] = [
+    -0.960_289_856_497_536_3,
+    -0.796_666_477_413_626_7,
+    -0.525_532_409_916_329,
+    -0.183_434_642_495_649_8,
+    0.183_434_642_495_649_8,
+    0.525_532_409_916_329,
+    0.796_666_477_413_626_7,
+    0.960_289_856_497_536_3,
+];
+const GAUSS_W: [f64; 8] = [
+    0.101_228_536_290_376_3,
+    0.222_381_034_453_374_5,
+    0.313_706_645_877_887_3,
+    0.362_683_783_378_362,
+    0.362_683_783_378_362,
+    0.313_706_645_877_887_3,
+    0.222_381_034_453_374_5,
+    0.101_228_536_290_376_3,
+];
+const PANELS: usize = 32;
+
+/// Volume of the lens shared by two spheres lying in the slab [z0, z1] [m^3].
+pub fn lens_in_slab(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, z0: f64, z1: f64) -> f64 {
+    let lo = (p1[2] - r1).max(p2[2] - r2).max(z0);
+    let hi = (p1[2] + r1).min(p2[2] + r2).min(z1);
+    if hi <= lo {
+        return 0.0;
+    }
+    let horizontal = ((p1[0] - p2[0]).powi(2) + (p1[1] - p2[1]).powi(2)).sqrt();
+    let area = |z: f64| {
+        let a = (r1 * r1 - (z - p1[2]).powi(2)).max(0.0).sqrt();
+        let b = (r2 * r2 - (z - p2[2]).powi(2)).max(0.0).sqrt();
+        disc_intersection(a, b, horizontal)
+    };
+    let h = (hi - lo) / PANELS as f64;
+    let mut sum = 0.0;
+    for p in 0..PANELS {
+        let mid = lo + (p as f64 + 0.5) * h;
+        for (x, w) in GAUSS_X.iter().zip(GAUSS_W) {
+            sum += w * area(mid + 0.5 * h * x);
+        }
+    }
+    sum * 0.5 * h
+}
+
+/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], for a box
+/// footprint `area` [m^2]. Overlapping pairs are taken from the frame's contacts.
+pub fn profile(
+    frame: &Frame,
+    particles: &Particles,
+    materials: usize,
+    area: f64,
+    z_min: f64,
+    z_max: f64,
+    levels: usize,
+) -> Vec<Level> {
+    let dz = (z_max - z_min) / levels as f64;
+    let mut out: Vec<Level> = (0..levels)
+        .map(|l| Level {
+            z_min_m: z_min + l as f64 * dz,
+            z_max_m: z_min + (l + 1) as f64 * dz,
+            packing_density: 0.0,
+            particles: 0,
+            by_material: vec![0.0; materials],
+        })
+        .collect();
+    let level_of = |z: f64| ((z - z_min) / dz).floor();
+    for (i, p) in frame.position.iter().enumerate() {
+        let r = particles.radius[i];
+        let m = particles.material[i] as usize;
+        let l = level_of(p[2]);
+        if l >= 0.0 && (l as usize) < levels {
+            out[l as usize].particles += 1;
+        }
+        let first = level_of(p[2] - r).max(0.0) as usize;
+        let last = (level_of(p[2] + r).min(levels as f64 - 1.0)).max(-1.0);
+        if last < 0.0 {
+            continue;
+        }
+        for lev in out.iter_mut().take(last as usize + 1).skip(first) {
+            lev.by_material[m] += sphere_in_slab(p[2], r, lev.z_min_m, lev.z_max_m);
+        }
+    }
+    for c in frame.contacts.iter().filter(|c| c.gap < 0.0) {
+        subtract_lens(c, frame, particles, &mut out);
+    }
+    let slab = area * dz;
+    for lev in &mut out {
+        for v in &mut lev.by_material {
+            *v /= slab;
+        }
+        lev.packing_density = lev.by_material.iter().sum();
+    }
+    out
+}
+
+fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [Level]) {
+    let (a, b) = (c.a as usize, c.b as usize);
+    let (pa, pb) = (frame.position[a], frame.position[b]);
+    let dist2: f64 = (0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum();
+    // The contact's gap may be a periodic image; the lens is counted only for direct neighbours.
+    if dist2.sqrt() >= particles.radius[a] + particles.radius[b] {
+        return;
+    }
+    let (ma, mb) = (
+        particles.material[a] as usize,
+        particles.material[b] as usize,
+    );
+    for lev in out.iter_mut() {
+        let v = lens_in_slab(
+            pa,
+            particles.radius[a],
+            pb,
+            particles.radius[b],
+            lev.z_min_m,
+            lev.z_max_m,
+        );
+        lev.by_material[ma] -= 0.5 * v;
+        lev.by_material[mb] -= 0.5 * v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn lattice(positions: Vec<[f64; 3]>, r: f64) -> (Frame, Particles) {
+        let n = positions.len();
+        (
+            Frame {
+                position: positions,
+                ..Default::default()
+            },
+            Particles {
+                radius: vec![r; n],
+                material: vec![0; n],
+                mass: vec![1.0; n],
+            },
+        )
+    }
+
+    #[test]
+    fn single_sphere_caps_by_hand() {
+        let r = 1.0;
+        assert_relative_eq!(
+            sphere_in_slab(0.0, r, -2.0, 2.0),
+            4.0 / 3.0 * PI,
+            max_relative = 1e-14
+        );
+        // A cap of height h has volume pi h^2 (3r - h) / 3.
+        let h = 0.3;
+        assert_relative_eq!(
+            sphere_in_slab(0.0, r, 1.0 - h, 5.0),
+            PI * h * h * (3.0 * r - h) / 3.0,
+            max_relative = 1e-13
+        );
+        assert_relative_eq!(
+            sphere_in_slab(0.0, r, -0.5, 0.5) + 2.0 * sphere_in_slab(0.0, r, 0.5, 9.0),
+            4.0 / 3.0 * PI,
+            max_relative = 1e-13
+        );
+    }
+
+    #[test]
+    fn simple_cubic_lattice_is_pi_over_six_in_any_slab() {
+        let (a, n) = (1.0, 6);
+        let mut pos = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    pos.push([
+                        (i as f64 + 0.5) * a,
+                        (j as f64 + 0.5) * a,
+                        (k as f64 + 0.5) * a,
+                    ]);
+                }
+            }
+        }
+        let (f, p) = lattice(pos, 0.5 * a);
+        // Slabs spanning whole lattice periods, at arbitrary offsets.
+        for (z0, levels) in [(0.37, 1), (1.13, 2), (0.5, 4)] {
+            for l in profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
+                assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn fcc_lattice_is_0_7405() {
+        let (a, n) = (1.0f64, 5);
+        let r = a / (2.0 * 2f64.sqrt());
+        let basis = [
+            [0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.0],
+            [0.5, 0.0, 0.5],
+            [0.0, 0.5, 0.5],
+        ];
+        let mut pos = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in -1..=n {
+                    for b in basis {
+                        pos.push([
+                            (i as f64 + b[0] + 0.25) * a,
+                            (j as f64 + b[1] + 0.25) * a,
+                            (k as f64 + b[2]) * a,
+                        ]);
+                    }
+                }
+            }
+        }
+        let (f, p) = lattice(pos, r);
+        // Whole spheres are counted over a footprint of n x n cells, as with periodic sides;
+        // the slabs span whole lattice periods at arbitrary heights.
+        for (z0, z1) in [(0.13, 2.13), (1.0, 3.0), (0.71, 1.71)] {
+            let l = &profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z1, 1)[0];
+            assert_relative_eq!(
+                l.packing_density,
+                PI / (3.0 * 2f64.sqrt()),
+                max_relative = 1e-12
+            );
+        }
+    }
+
+    #[test]
+    fn overlapping_pair_lens_is_counted_once() {
+        // Two unit spheres on a vertical axis, centres 1.5 apart: union volume is
+        // 2 * 4/3 pi - lens, lens = pi (4 + d)(2 - d)^2 / 12 for r = 1.
+        let d = 1.5;
+        let (mut f, p) = lattice(vec![[0.0, 0.0, 0.0], [0.0, 0.0, d]], 1.0);
+        f.contacts = vec![Contact {
+            a: 0,
+            b: 1,
+            gap: d - 2.0,
+            normal_force: 0.0,
+            adhesion: 0.0,
+        }];
+        let lens = PI * (4.0 + d) * (2.0 - d).powi(2) / 12.0;
+        let total: f64 = profile(&f, &p, 1, 1.0, -1.0, 1.0 + d, 5)
+            .iter()
+            .map(|l| l.packing_density * (2.0 + d) / 5.0)
+            .sum();
+        assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-9);
+        // A tilted pair: the lens volume does not depend on orientation.
+        let (mut g, q) = lattice(vec![[0.0, 0.0, 0.0], [0.9, 0.6, 0.87]], 1.0);
+        let dist = (0.81f64 + 0.36 + 0.87 * 0.87).sqrt();
+        g.contacts = vec![Contact {
+            a: 0,
+            b: 1,
+            gap: dist - 2.0,
+            normal_force: 0.0,
+            adhesion: 0.0,
+        }];
+        let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
+        let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3)
+            .iter()
+            .map(|l| l.packing_density * 2.87 / 3.0)
+            .sum();
+        assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-8);
+    }
+}

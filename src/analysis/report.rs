@@ -1,0 +1,71 @@
+//! The analysis of one frame as one object: what `cemdem run` prints at its end and what
+//! `cemdem replay` prints for a recorded frame, from the same code.
+
+use super::packing::{Level, profile};
+use super::structure::{Structure, analyse};
+use crate::frame::{Frame, Particles};
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    pub frame: u64,
+    pub step: u64,
+    pub sim_time_s: f64,
+    pub particles: usize,
+    /// Box footprint the slab volumes use [m^2].
+    pub area_m2: f64,
+    pub kinetic_energy_j: f64,
+    pub max_speed_m_per_s: f64,
+    pub levels: Vec<Level>,
+    pub mean_coordination: f64,
+    pub clusters: usize,
+    pub structure: Structure,
+}
+
+/// The height range of the profile: from the floor to the top of the highest particle [m].
+pub fn default_range(frame: &Frame, particles: &Particles) -> (f64, f64) {
+    let top = frame
+        .position
+        .iter()
+        .zip(&particles.radius)
+        .map(|(p, r)| p[2] + r)
+        .fold(0.0, f64::max);
+    (0.0, top)
+}
+
+pub struct Options {
+    pub levels: usize,
+    pub z_min: Option<f64>,
+    pub z_max: Option<f64>,
+}
+
+pub fn report(
+    index: u64,
+    frame: &Frame,
+    particles: &Particles,
+    materials: usize,
+    box_size: [f64; 3],
+    opts: &Options,
+) -> Report {
+    let (lo, hi) = default_range(frame, particles);
+    let (z0, z1) = (opts.z_min.unwrap_or(lo), opts.z_max.unwrap_or(hi));
+    let area = box_size[0] * box_size[1];
+    let structure = analyse(frame, particles);
+    Report {
+        frame: index,
+        step: frame.step,
+        sim_time_s: frame.time,
+        particles: particles.len(),
+        area_m2: area,
+        kinetic_energy_j: frame.kinetic_energy(particles),
+        max_speed_m_per_s: frame.max_speed(),
+        levels: if z1 > z0 {
+            profile(frame, particles, materials, area, z0, z1, opts.levels)
+        } else {
+            Vec::new()
+        },
+        mean_coordination: structure.mean_coordination,
+        clusters: structure.clusters,
+        structure,
+    }
+}

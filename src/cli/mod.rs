@@ -1,0 +1,6 @@
+//! One module per command.
+
+pub mod forces;
+pub mod info;
+pub mod replay;
+pub mod run;

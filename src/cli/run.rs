@@ -1,0 +1,433 @@
+//! `cemdem run`: a scene (or a recording to resume) to a new MCAP recording, optionally
+//! streamed live to Rerun.
+
+use anyhow::{Context, Result, bail};
+use cemdem::analysis::report::{Options, report};
+use cemdem::engine::Simulation;
+use cemdem::model::Model;
+use cemdem::record::mcap_writer::McapRecorder;
+use cemdem::record::reader;
+use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, RerunStream, Sink};
+use cemdem::record::{Observer, RunHeader};
+use cemdem::runner::{self, End, Progress};
+use cemdem::scene::insertion::{self, Seeded};
+use cemdem::scene::{Population, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML); omit with --resume.
+    scene: Option<PathBuf>,
+    /// Continue from the last frame of this recording, into a new recording.
+    #[arg(long, conflicts_with = "scene")]
+    resume: Option<PathBuf>,
+    /// Recording to write [default: recordings/<scene>-<timestamp>.mcap]; never overwritten.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads [default: all cores]; the result does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Stop at this simulated time [s] instead of the scene's duration.
+    #[arg(long)]
+    until: Option<f64>,
+    /// Run this many steps.
+    #[arg(long, conflicts_with = "until")]
+    steps: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Start a local Rerun viewer and stream to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream to a running Rerun viewer.
+    #[arg(long, num_args = 0..=1, default_missing_value = DEFAULT_CONNECT_URL)]
+    connect: Option<String>,
+    /// Host a gRPC server that Rerun viewers join (rerun --connect rerun+http://HOST:PORT/proxy).
+    #[arg(long, num_args = 0..=1, default_missing_value = "9876")]
+    serve: Option<u16>,
+    /// Address --serve and --web bind to; loopback unless given.
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
+    /// Also serve the Rerun web viewer over HTTP on this port (implies --serve).
+    #[arg(long, num_args = 0..=1, default_missing_value = "9090")]
+    web: Option<u16>,
+    /// Save a Rerun recording (.rrd).
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+pub fn main(args: Args) -> Result<ExitCode> {
+    let (scene, seeded, resume_from) = match (&args.scene, &args.resume) {
+        (Some(path), None) => {
+            let scene = Scene::load(path)?;
+            let seeded = insertion::insert(&scene)?;
+            (scene, seeded, None)
+        }
+        (None, Some(rec)) => {
+            let (scene, seeded, frame) = load_resume(rec)?;
+            (scene, seeded, Some((rec.clone(), frame)))
+        }
+        _ => bail!("give a scene file, or --resume <recording.mcap>"),
+    };
+    let model = Model::new(&scene)?;
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let dt = model.dt;
+    let mut sim = pool.install(|| match &resume_from {
+        Some((_, frame)) => Simulation::resume(&scene, model.clone(), &seeded, frame),
+        None => Simulation::new(&scene, model.clone(), &seeded),
+    })?;
+    let end_step = match (args.steps, args.until) {
+        (Some(n), _) => sim.step + n,
+        (None, Some(t)) => (t / dt).round() as u64,
+        (None, None) => (scene.spec.time.duration_s / dt).round() as u64,
+    };
+
+    let out = match &args.out {
+        Some(p) => p.clone(),
+        None => default_recording_path(&scene.name),
+    };
+    let header = run_header(
+        &scene,
+        &sim,
+        threads,
+        resume_from.as_ref().map(|r| r.0.as_path()),
+    );
+    let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header)?)];
+    let mut live: Vec<Box<dyn Observer>> = Vec::new();
+    let _web = start_live(&args, &header, &mut live)?;
+
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let bar = ProgressBar::new(end_step.saturating_sub(sim.step));
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} ETA {eta}")
+                .expect("valid template"),
+        );
+        bar
+    };
+    let mut on_progress = |p: &Progress| {
+        let rate = (p.step - p.first_step) as f64 / p.started.elapsed().as_secs_f64().max(1e-9);
+        bar.set_position(p.step - (end_step - bar.length().unwrap_or(0)));
+        bar.set_message(format!(
+            "t = {:.4e} s | {:.0} steps/s | {} contacts | KE {:.3e} J",
+            p.time, rate, p.contacts, p.kinetic_energy
+        ));
+    };
+    let outcome = pool.install(|| {
+        runner::run(
+            &mut sim,
+            &scene,
+            end_step,
+            &mut archive,
+            &mut live,
+            &STOP,
+            &mut on_progress,
+        )
+    });
+    bar.finish_and_clear();
+    for o in archive.iter_mut().chain(live.iter_mut()) {
+        o.finish()?;
+    }
+    let outcome = outcome?;
+
+    let particles = sim.particles();
+    let r = report(
+        0,
+        &outcome.final_frame,
+        &particles,
+        scene.materials.len(),
+        scene.box_size,
+        &Options {
+            levels: scene.spec.output.levels,
+            z_min: None,
+            z_max: None,
+        },
+    );
+    let pps = outcome.steps as f64 * particles.len() as f64 / outcome.wall_seconds.max(1e-12);
+    let end = match &outcome.end {
+        End::Finished => "finished".to_string(),
+        End::Settled => "settled".to_string(),
+        End::Interrupted => "interrupted".to_string(),
+        End::Alarm(a) => format!("aborted: {a}"),
+    };
+    if args.json {
+        let summary = json!({
+            "scene": scene.name,
+            "end": end,
+            "steps": outcome.steps,
+            "final_step": sim.step,
+            "dt_s": dt,
+            "sim_time_s": sim.time,
+            "wall_time_s": outcome.wall_seconds,
+            "particle_steps_per_s": pps,
+            "threads": threads,
+            "particles": particles.len(),
+            "contacts": r.structure.contacts,
+            "mean_coordination": r.mean_coordination,
+            "kinetic_energy_j": r.kinetic_energy_j,
+            "max_overlap_over_rmin": outcome.largest_overlap_over_rmin,
+            "neighbour_builds": sim.neighbours.builds,
+            "recording": out.display().to_string(),
+            "packing": r.levels.iter().map(|l| json!({"z_min_m": l.z_min_m, "z_max_m": l.z_max_m, "packing_density": l.packing_density})).collect::<Vec<_>>(),
+            "clusters": r.clusters,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("run {end}: {}", scene.name);
+        println!(
+            "  steps            {} (to step {}), dt = {:.4e} s",
+            outcome.steps, sim.step, dt
+        );
+        println!("  simulated time   {:.6e} s", sim.time);
+        println!(
+            "  wall time        {:.3} s on {threads} thread(s)",
+            outcome.wall_seconds
+        );
+        println!("  throughput       {:.3e} particle-steps/s", pps);
+        println!("  particles        {}", particles.len());
+        println!(
+            "  contacts         {} (mean coordination {:.3}, {} rattlers)",
+            r.structure.contacts, r.mean_coordination, r.structure.rattlers
+        );
+        println!(
+            "  clusters         {} (largest {})",
+            r.clusters, r.structure.largest_cluster
+        );
+        println!("  kinetic energy   {:.4e} J", r.kinetic_energy_j);
+        println!(
+            "  largest overlap  {:.4} R_min",
+            outcome.largest_overlap_over_rmin
+        );
+        println!("  recording        {}", out.display());
+        println!("  packing density per height level:");
+        for (k, l) in r.levels.iter().enumerate() {
+            println!(
+                "    {:>2}  z {:>9.3} - {:>9.3} um  phi = {:.4}  ({} particles)",
+                k + 1,
+                l.z_min_m * 1e6,
+                l.z_max_m * 1e6,
+                l.packing_density,
+                l.particles
+            );
+        }
+    }
+    Ok(match outcome.end {
+        End::Alarm(_) => ExitCode::from(2),
+        End::Interrupted => ExitCode::from(130),
+        _ => ExitCode::SUCCESS,
+    })
+}
+
+/// `recordings/<scene>-<timestamp>.mcap`, with a counter if that name is taken.
+fn default_recording_path(scene: &str) -> PathBuf {
+    let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S");
+    let base = format!("recordings/{scene}-{stamp}");
+    let mut path = PathBuf::from(format!("{base}.mcap"));
+    let mut k = 1;
+    while path.exists() {
+        path = PathBuf::from(format!("{base}-{k}.mcap"));
+        k += 1;
+    }
+    path
+}
+
+/// The scene, particles and last frame of a recording, the scene read from its attachment.
+fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)> {
+    let (recording, frame) = reader::frame_at(rec, None)?;
+    let frame = frame
+        .with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
+    let (name, _) = recording
+        .scene()
+        .with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
+    // The scene and its start files are re-created beside each other, so relative paths resolve.
+    let dir = std::env::temp_dir().join(format!("cemdem-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    for (file, _, data) in &recording.attachments {
+        let target = dir.join(file);
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        std::fs::write(target, data)?;
+    }
+    let scene = Scene::load(&dir.join(name))?;
+    let p = &recording.particles;
+    let seeded = (0..p.len())
+        .map(|i| Seeded {
+            position: frame.position[i],
+            radius: p.radius[i],
+            material: p.material[i] as usize,
+        })
+        .collect();
+    Ok((scene, seeded, frame))
+}
+
+fn run_header(
+    scene: &Scene,
+    sim: &Simulation,
+    threads: usize,
+    resumed: Option<&Path>,
+) -> RunHeader {
+    let m = &sim.model;
+    let mut meta = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        meta.insert(k.to_string(), v);
+    };
+    put("cemdem_version", env!("CARGO_PKG_VERSION").into());
+    put("git_commit", env!("CEMDEM_GIT_COMMIT").into());
+    put("scene_name", scene.name.clone());
+    put("scene_file", scene.path.display().to_string());
+    put("seed", scene.spec.seed.to_string());
+    put("threads", threads.to_string());
+    put("particles", sim.state.len().to_string());
+    put("dt_s", format!("{:e}", m.dt));
+    put("dt_stable_s", format!("{:e}", m.dt_stable));
+    put("safety_factor", m.safety_factor.to_string());
+    put(
+        "critical_pair",
+        format!(
+            "{} (t_c = {:e} s)",
+            m.critical.description, m.critical.collision_time
+        ),
+    );
+    put("stiffness_rule", format!("{:?}", m.rules.stiffness));
+    put("damping_rule", format!("{:?}", m.rules.damping));
+    put("gravity_m_per_s2", m.gravity.to_string());
+    put("drag", m.drag.to_string());
+    put("buoyancy", m.buoyancy.to_string());
+    put("van_der_waals", m.terms.van_der_waals.to_string());
+    put("double_layer", m.terms.double_layer.to_string());
+    put("box_size_m", format!("{:?}", scene.box_size));
+    put(
+        "periodic_sides",
+        scene.spec.domain.periodic_sides.to_string(),
+    );
+    put("skin_m", format!("{:e}", scene.skin));
+    put("fluid", format!("{:?}", m.fluid));
+    put(
+        "debye_parameter_per_m",
+        format!("{:e}", m.fluid.debye_parameter()),
+    );
+    if let Some(r) = resumed {
+        put("resumed_from", r.display().to_string());
+    }
+    for (i, mat) in m.materials.iter().enumerate() {
+        put(&format!("material.{}", i + 1), format!("{mat:?}"));
+        for (j, other) in m.materials.iter().enumerate().skip(i) {
+            let p = m.pair(i, j);
+            put(
+                &format!("pair.{}-{}.hamaker_j", mat.name, other.name),
+                format!("{:e}", p.hamaker),
+            );
+            put(
+                &format!("pair.{}-{}.cutoff_m", mat.name, other.name),
+                format!("{:e}", m.cutoff(i, j)),
+            );
+        }
+    }
+    let mut attachments = Vec::new();
+    if let (Population::Placed(_), Some(start)) = (&scene.population, &scene.spec.start) {
+        let csv = scene
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&start.csv);
+        if let Ok(data) = std::fs::read(&csv) {
+            attachments.push((start.csv.clone(), data));
+        }
+    }
+    RunHeader {
+        scene_name: scene.name.clone(),
+        scene_file: scene
+            .path
+            .file_name()
+            .map_or("scene.toml".into(), |n| n.to_string_lossy().into_owned()),
+        scene_source: scene.source.clone(),
+        attachments,
+        metadata: meta,
+        particles: sim.particles(),
+        material_names: m.materials.iter().map(|x| x.name.clone()).collect(),
+        box_size: scene.box_size,
+    }
+}
+
+/// Opens the live Rerun stream the arguments ask for; returns the web server to keep alive.
+fn start_live(
+    args: &Args,
+    header: &RunHeader,
+    live: &mut Vec<Box<dyn Observer>>,
+) -> Result<Option<Box<dyn std::any::Any>>> {
+    let serve = args.serve.or(args.web.map(|_| 9876));
+    let mut sinks = Vec::new();
+    if args.spawn {
+        sinks.push(Sink::Spawn);
+    }
+    if let Some(url) = &args.connect {
+        sinks.push(Sink::Connect(url.clone()));
+    }
+    if let Some(port) = serve {
+        sinks.push(Sink::Serve {
+            bind: args.bind.clone(),
+            port,
+        });
+    }
+    if let Some(p) = &args.rrd {
+        sinks.push(Sink::Rrd(p.clone()));
+    }
+    if sinks.len() > 1 {
+        bail!("choose one of --spawn, --connect, --serve/--web and --rrd");
+    }
+    let Some(sink) = sinks.pop() else {
+        return Ok(None);
+    };
+    let rec = rerun_stream::open(&sink)?;
+    live.push(Box::new(RerunStream::start(rec, header)?));
+    if let Sink::Serve { bind, port } = &sink {
+        let host = if bind == "0.0.0.0" {
+            "HOST".to_string()
+        } else {
+            bind.clone()
+        };
+        eprintln!("Rerun gRPC server: rerun --connect rerun+http://{host}:{port}/proxy");
+        if let Some(web_port) = args.web {
+            let grpc = format!("rerun+http://{host}:{port}/proxy");
+            let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+                bind_ip: bind.clone(),
+                web_port: web_port.into(),
+                connect_to: vec![grpc.clone()],
+                open_browser: false,
+                ..Default::default()
+            })
+            .context("--web: cannot serve the web viewer")?;
+            let encoded: String = grpc
+                .bytes()
+                .map(|b| {
+                    if b.is_ascii_alphanumeric() || b"-._~".contains(&b) {
+                        (b as char).to_string()
+                    } else {
+                        format!("%{b:02X}")
+                    }
+                })
+                .collect();
+            eprintln!("Rerun web viewer: http://{host}:{web_port}/?url={encoded}");
+            return Ok(Some(Box::new(server)));
+        }
+    }
+    Ok(None)
+}

@@ -1,0 +1,177 @@
+//! The step pipeline: integrate (kick, drift), neighbour search (rebuilt on displacement),
+//! force evaluation, integrate (kick), watchdogs. Each stage owns its module and data.
+
+pub mod domain;
+pub mod forces;
+pub mod integrate;
+pub mod neighbours;
+pub mod state;
+pub mod watchdog;
+
+use crate::frame::{Contact, Frame, Particles};
+use crate::model::Model;
+use crate::scene::Scene;
+use crate::scene::insertion::Seeded;
+use domain::Domain;
+use glam::DVec3;
+use neighbours::NeighbourList;
+use state::State;
+
+pub struct Simulation {
+    pub model: Model,
+    pub domain: Domain,
+    pub state: State,
+    pub neighbours: NeighbourList,
+    pair_slots: Vec<DVec3>,
+    pub step: u64,
+    /// Simulated time [s]; step * dt, kept as a product so that it does not drift.
+    pub time: f64,
+}
+
+impl Simulation {
+    /// A simulation of `particles` at rest, with forces evaluated.
+    pub fn new(
+        scene: &Scene,
+        model: Model,
+        particles: &[Seeded],
+    ) -> Result<Simulation, crate::physics::pair::NoStiffness> {
+        let state = State::new(&model, particles)?;
+        let mut sim = Simulation {
+            domain: Domain {
+                size: DVec3::from_array(scene.box_size),
+                periodic_sides: scene.spec.domain.periodic_sides,
+            },
+            neighbours: NeighbourList::new(scene.skin),
+            model,
+            state,
+            pair_slots: Vec::new(),
+            step: 0,
+            time: 0.0,
+        };
+        sim.refresh();
+        forces::evaluate(
+            &mut sim.state,
+            &sim.neighbours,
+            &sim.domain,
+            &mut sim.pair_slots,
+        );
+        Ok(sim)
+    }
+
+    /// Continues from a recorded frame: positions, velocities and forces exactly as recorded.
+    pub fn resume(
+        scene: &Scene,
+        model: Model,
+        particles: &[Seeded],
+        frame: &Frame,
+    ) -> Result<Simulation, crate::physics::pair::NoStiffness> {
+        let mut sim = Simulation::new(scene, model, particles)?;
+        let st = &mut sim.state;
+        for i in 0..st.len() {
+            let id = st.id[i] as usize;
+            st.position[i] = DVec3::from_array(frame.position[id]);
+            st.velocity[i] = DVec3::from_array(frame.velocity[id]);
+            st.force[i] = DVec3::from_array(frame.force[id]);
+        }
+        sim.step = frame.step;
+        sim.time = frame.time;
+        sim.refresh();
+        Ok(sim)
+    }
+
+    /// Rebuilds the neighbour list and memory order now. Runs do this after every recorded
+    /// frame, so that a run resumed from a frame repeats the original bit for bit.
+    pub fn refresh(&mut self) {
+        self.neighbours
+            .rebuild(&mut self.state, &self.model, &self.domain);
+    }
+
+    /// Advances one time step.
+    pub fn advance(&mut self) {
+        let dt = self.model.dt;
+        integrate::kick_drift(&mut self.state, &self.domain, dt);
+        if self.neighbours.is_stale(&self.state) {
+            self.refresh();
+        }
+        forces::evaluate(
+            &mut self.state,
+            &self.neighbours,
+            &self.domain,
+            &mut self.pair_slots,
+        );
+        integrate::kick(&mut self.state, dt);
+        self.step += 1;
+        self.time = self.step as f64 * dt;
+    }
+
+    pub fn particles(&self) -> Particles {
+        let n = self.state.len();
+        let mut p = Particles {
+            radius: vec![0.0; n],
+            material: vec![0; n],
+            mass: vec![0.0; n],
+        };
+        for i in 0..n {
+            let id = self.state.id[i] as usize;
+            p.radius[id] = self.state.radius[i];
+            p.material[id] = self.state.material[i];
+            p.mass[id] = 1.0 / self.state.inv_mass[i];
+        }
+        p
+    }
+
+    /// The interacting pairs now: in contact, or within their adhesion cutoff.
+    pub fn contacts(&self) -> Vec<Contact> {
+        let (st, list) = (&self.state, &self.neighbours);
+        let mut out = Vec::new();
+        for k in 0..list.len() {
+            let (a, b) = (list.first[k] as usize, list.second[k] as usize);
+            let p = &list.params[k];
+            let d = self.domain.separation(st.position[a], st.position[b]);
+            let r = d.length();
+            let gap = r - p.radius_sum;
+            if gap >= p.cutoff && gap >= 0.0 {
+                continue;
+            }
+            let (normal_force, adhesion) = if gap < 0.0 {
+                let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
+                (
+                    p.stiffness * -gap + p.damping * approach,
+                    p.adhesion_in_contact,
+                )
+            } else {
+                (0.0, list.laws[k].map_or(0.0, |l| l.adhesion(gap)))
+            };
+            let (ia, ib) = (st.id[a], st.id[b]);
+            out.push(Contact {
+                a: ia.min(ib),
+                b: ia.max(ib),
+                gap,
+                normal_force,
+                adhesion,
+            });
+        }
+        out.sort_unstable_by_key(|c| (c.a, c.b));
+        out
+    }
+
+    /// The state in id order, with its contact network.
+    pub fn frame(&self) -> Frame {
+        let n = self.state.len();
+        let mut f = Frame {
+            step: self.step,
+            time: self.time,
+            position: vec![[0.0; 3]; n],
+            velocity: vec![[0.0; 3]; n],
+            force: vec![[0.0; 3]; n],
+            contacts: self.contacts(),
+        };
+        for i in 0..n {
+            let id = self.state.id[i] as usize;
+            f.position[id] = self.state.position[i].to_array();
+            f.velocity[id] = self.state.velocity[i].to_array();
+            f.force[id] = self.state.force[i].to_array();
+        }
+        f
+    }
+}

@@ -1,0 +1,210 @@
+//! Verlet list over a cell grid. The list holds every pair whose gap is below its adhesion
+//! cutoff plus the skin, and is rebuilt once any particle has moved half the skin. Each
+//! rebuild also sorts the particles by cell (then id), so that neighbours sit close in
+//! memory, and caches per pair what depends only on the pair: the stiffness, the damping and
+//! the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
+
+use super::domain::Domain;
+use super::state::State;
+use crate::model::Model;
+use crate::physics::adhesion::Adhesion;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// What the force loop needs of one pair, fixed while the pair is in the list.
+#[derive(Debug, Clone, Copy)]
+pub struct PairParams {
+    /// R_i + R_j [m].
+    pub radius_sum: f64,
+    /// Adhesion cutoff gap [m]; zero without adhesion.
+    pub cutoff: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+    /// Adhesive force held while in contact [N], attraction positive.
+    pub adhesion_in_contact: f64,
+}
+
+#[derive(Debug, Default)]
+pub struct NeighbourList {
+    pub first: Vec<u32>,
+    pub second: Vec<u32>,
+    pub params: Vec<PairParams>,
+    /// The adhesion law of each pair, evaluated only between contact and cutoff.
+    pub laws: Vec<Option<Adhesion>>,
+    /// Pairs touching each particle: `incident[start[p]..start[p + 1]]`, each a pair index
+    /// shifted left by one, low bit set when the particle is the pair's second.
+    pub start: Vec<u32>,
+    pub incident: Vec<u32>,
+    /// Positions at the last build [m].
+    reference: Vec<DVec3>,
+    pub skin: f64,
+    pub builds: u64,
+}
+
+impl NeighbourList {
+    pub fn new(skin: f64) -> Self {
+        NeighbourList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Whether some particle has moved more than half the skin since the last build.
+    pub fn is_stale(&self, state: &State) -> bool {
+        let limit = 0.25 * self.skin * self.skin;
+        self.reference.len() != state.len()
+            || state
+                .position
+                .par_iter()
+                .zip(&self.reference)
+                .with_min_len(4096)
+                .any(|(p, r)| p.distance_squared(*r) > limit)
+    }
+
+    /// Sorts the particles by cell and rebuilds the list.
+    pub fn rebuild(&mut self, state: &mut State, model: &Model, domain: &Domain) {
+        let n = state.len();
+        let r_max = state.radius.iter().copied().fold(0.0, f64::max);
+        let reach = 2.0 * r_max + model.max_cutoff() + self.skin;
+        let z_top = state.position.iter().map(|p| p.z).fold(0.0, f64::max);
+        let dims = [
+            ((domain.size.x / reach).floor() as i64).max(1),
+            ((domain.size.y / reach).floor() as i64).max(1),
+            ((z_top / reach).floor() as i64 + 1).max(1),
+        ];
+        let cell_size = DVec3::new(
+            domain.size.x / dims[0] as f64,
+            domain.size.y / dims[1] as f64,
+            reach,
+        );
+        let cell_of = |p: DVec3| -> [i64; 3] {
+            let c = p / cell_size;
+            [
+                (c.x.floor() as i64).clamp(0, dims[0] - 1),
+                (c.y.floor() as i64).clamp(0, dims[1] - 1),
+                (c.z.floor() as i64).clamp(0, dims[2] - 1),
+            ]
+        };
+        let linear = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let keys: Vec<(usize, u32)> = (0..n)
+            .map(|i| (linear(cell_of(state.position[i])), state.id[i]))
+            .collect();
+        order.sort_unstable_by_key(|&i| keys[i as usize]);
+        state.permute(&order);
+
+        let cells = (dims[0] * dims[1] * dims[2]) as usize;
+        let mut cell_start = vec![0u32; cells + 1];
+        for p in &state.position {
+            cell_start[linear(cell_of(*p)) + 1] += 1;
+        }
+        for c in 0..cells {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let skin = self.skin;
+        let st: &State = state;
+        let neighbours: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|a| {
+                let pa = st.position[a];
+                let c = cell_of(pa);
+                let mut found = Vec::new();
+                for dz in -1..=1 {
+                    let z = c[2] + dz;
+                    if z < 0 || z >= dims[2] {
+                        continue;
+                    }
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            let (mut x, mut y) = (c[0] + dx, c[1] + dy);
+                            if domain.periodic_sides {
+                                x = x.rem_euclid(dims[0]);
+                                y = y.rem_euclid(dims[1]);
+                            } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
+                                continue;
+                            }
+                            let cell = linear([x, y, z]);
+                            for b in cell_start[cell] as usize..cell_start[cell + 1] as usize {
+                                if b <= a {
+                                    continue;
+                                }
+                                let cutoff =
+                                    model.cutoff(st.material[a] as usize, st.material[b] as usize);
+                                let gap = domain.separation(pa, st.position[b]).length()
+                                    - st.radius[a]
+                                    - st.radius[b];
+                                if gap < cutoff + skin {
+                                    found.push(b as u32);
+                                }
+                            }
+                        }
+                    }
+                }
+                // Small periodic grids visit a cell twice.
+                found.sort_unstable();
+                found.dedup();
+                found
+            })
+            .collect();
+        self.first.clear();
+        self.second.clear();
+        for (a, list) in neighbours.iter().enumerate() {
+            for &b in list {
+                self.first.push(a as u32);
+                self.second.push(b);
+            }
+        }
+        let (params, laws): (Vec<PairParams>, Vec<Option<Adhesion>>) = self
+            .first
+            .par_iter()
+            .zip(&self.second)
+            .with_min_len(1024)
+            .map(|(&a, &b)| {
+                let (a, b) = (a as usize, b as usize);
+                let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
+                let inter = model.contact(ma, mb, st.radius[a], st.radius[b]).expect(
+                    "every pair of the scene was given a stiffness when the model was built",
+                );
+                let params = PairParams {
+                    radius_sum: st.radius[a] + st.radius[b],
+                    cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
+                    stiffness: inter.contact.stiffness,
+                    damping: inter.contact.damping,
+                    adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
+                };
+                (params, inter.adhesion)
+            })
+            .unzip();
+        self.params = params;
+        self.laws = laws;
+
+        let mut count = vec![0u32; n + 1];
+        for (&a, &b) in self.first.iter().zip(&self.second) {
+            count[a as usize + 1] += 1;
+            count[b as usize + 1] += 1;
+        }
+        for p in 0..n {
+            count[p + 1] += count[p];
+        }
+        let mut fill = count.clone();
+        self.incident = vec![0; 2 * self.first.len()];
+        for (k, (&a, &b)) in self.first.iter().zip(&self.second).enumerate() {
+            self.incident[fill[a as usize] as usize] = (k as u32) << 1;
+            fill[a as usize] += 1;
+            self.incident[fill[b as usize] as usize] = ((k as u32) << 1) | 1;
+            fill[b as usize] += 1;
+        }
+        self.start = count;
+        self.reference = state.position.clone();
+        self.builds += 1;
+    }
+
+    pub fn len(&self) -> usize {
+        self.first.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.first.is_empty()
+    }
+}

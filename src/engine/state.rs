@@ -1,0 +1,102 @@
+//! Particle state as a structure of arrays, in the memory order the neighbour search chose.
+
+use crate::model::Model;
+use crate::scene::insertion::Seeded;
+use glam::DVec3;
+
+#[derive(Debug, Clone, Default)]
+pub struct State {
+    /// Stable particle id (the insertion order); the arrays themselves are reordered.
+    pub id: Vec<u32>,
+    /// Centre [m].
+    pub position: Vec<DVec3>,
+    /// Velocity [m/s].
+    pub velocity: Vec<DVec3>,
+    /// Total force of the last evaluation [N].
+    pub force: Vec<DVec3>,
+    /// Radius [m].
+    pub radius: Vec<f64>,
+    pub material: Vec<u16>,
+    /// 1 / mass [1/kg].
+    pub inv_mass: Vec<f64>,
+    /// Stokes drag coefficient 6 pi eta R [kg/s], zero with drag off.
+    pub drag: Vec<f64>,
+    /// Weight less buoyancy along z [N] (negative: downwards).
+    pub body_force: Vec<f64>,
+    /// Wall contact stiffness [N/m] and damping [kg/s].
+    pub wall_stiffness: Vec<f64>,
+    pub wall_damping: Vec<f64>,
+}
+
+impl State {
+    /// Particles at rest at their seeded positions.
+    pub fn new(
+        model: &Model,
+        particles: &[Seeded],
+    ) -> Result<State, crate::physics::pair::NoStiffness> {
+        let mut s = State::default();
+        for (id, p) in particles.iter().enumerate() {
+            let wall = model.wall_contact(p.material, p.radius)?;
+            s.id.push(id as u32);
+            s.position.push(DVec3::from_array(p.position));
+            s.velocity.push(DVec3::ZERO);
+            s.force.push(DVec3::ZERO);
+            s.radius.push(p.radius);
+            s.material.push(p.material as u16);
+            s.inv_mass.push(1.0 / model.mass(p.material, p.radius));
+            s.drag.push(if model.drag {
+                crate::physics::drag::stokes_coefficient(model.fluid.viscosity, p.radius)
+            } else {
+                0.0
+            });
+            s.body_force.push(model.body_force(p.material, p.radius));
+            s.wall_stiffness.push(wall.stiffness);
+            s.wall_damping.push(wall.damping);
+        }
+        Ok(s)
+    }
+
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Reorders every array by `order` (new index -> old index).
+    pub fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&o| v[o as usize]).collect();
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.force, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.material, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.drag, order);
+        apply(&mut self.body_force, order);
+        apply(&mut self.wall_stiffness, order);
+        apply(&mut self.wall_damping, order);
+    }
+
+    /// Kinetic energy sum m v^2 / 2 [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        self.velocity
+            .iter()
+            .zip(&self.inv_mass)
+            .map(|(v, im)| 0.5 * v.length_squared() / im)
+            .sum()
+    }
+
+    /// Largest speed [m/s].
+    pub fn max_speed(&self) -> f64 {
+        self.velocity
+            .iter()
+            .map(|v| v.length_squared())
+            .fold(0.0, f64::max)
+            .sqrt()
+    }
+}

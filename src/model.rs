@@ -1,0 +1,320 @@
+//! A scene's physics resolved into numbers: the pair table (Hamaker constant, Debye
+//! parameter, adhesion cutoff per pair of materials), the contact rules and the time step
+//! taken over every pair of materials and sizes the scene can produce (Eq 28).
+//!
+//! Eq 28 looks at the contact spring only. Where the double layer makes a repulsive barrier,
+//! a pair can also rest just outside contact, in the well at the barrier's outer edge, whose
+//! stiffness exceeds the contact's; the step is then also bounded by that well's half period
+//! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
+//! quick scene's pairs oscillate unstably in the well and the run blows up.
+
+use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
+use crate::physics::contact::{SpringDashpot, effective_mass};
+use crate::physics::material::{Fluid, Material};
+use crate::physics::pair::{
+    ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms,
+};
+use crate::scene::{CutoffRule, Scene};
+use std::f64::consts::PI;
+
+/// Gravity used to scale the adhesion cutoff tolerance when gravity is off [m/s^2].
+const STANDARD_GRAVITY: f64 = 9.81;
+/// Radii sampled per material between its bounds when scanning pairs for dt and cutoff.
+const RADIUS_SAMPLES: usize = 9;
+/// Farthest gap searched for the cutoff [m].
+const MAX_CUTOFF: f64 = 5e-6;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{file}: contact.stiffness_n_per_m: {source}")]
+    Stiffness { file: String, source: NoStiffness },
+    #[error(
+        "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s (t_c = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
+    )]
+    UnstableDt {
+        file: String,
+        dt: f64,
+        limit: f64,
+        tc: f64,
+        pair: String,
+        c: f64,
+    },
+}
+
+/// The interaction of one pair of particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interaction {
+    pub adhesion: Option<Adhesion>,
+    pub contact: SpringDashpot,
+    pub effective_mass: f64,
+}
+
+impl Interaction {
+    /// The stiffest well outside contact, if the double layer makes one: (gap [m], stiffness
+    /// [N/m], half period pi sqrt(m_eff / k) [s]).
+    pub fn well(&self) -> Option<(f64, f64, f64)> {
+        let (gap, k) = self
+            .adhesion
+            .and_then(|a| secondary_minimum(&a.bare, a.cutoff))?;
+        Some((gap, k, PI * (self.effective_mass / k).sqrt()))
+    }
+
+    /// The shortest time scale of the pair [s]: the collision time (Eq 24) or the well's half period.
+    pub fn time_scale(&self) -> f64 {
+        let tc = self.contact.collision_time(self.effective_mass);
+        self.well().map_or(tc, |w| tc.min(w.2))
+    }
+}
+
+/// The pair that sets the time step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CriticalPair {
+    pub description: String,
+    pub collision_time: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub materials: Vec<Material>,
+    pub fluid: Fluid,
+    pub terms: SurfaceTerms,
+    pub rules: ContactRules,
+    /// Gravitational acceleration along -z [m/s^2]; zero when off.
+    pub gravity: f64,
+    pub drag: bool,
+    pub buoyancy: bool,
+    pairs: Vec<MaterialPair>,
+    /// Adhesion cutoff gap per pair of materials [m]; zero when adhesion is off.
+    cutoffs: Vec<f64>,
+    pub safety_factor: f64,
+    /// min t_c / c over the scene's pairs and walls [s].
+    pub dt_stable: f64,
+    pub critical: CriticalPair,
+    /// The time step used [s].
+    pub dt: f64,
+}
+
+impl Model {
+    pub fn new(scene: &Scene) -> Result<Model, ModelError> {
+        let spec = &scene.spec;
+        let n = scene.materials.len();
+        let pairs: Vec<MaterialPair> = (0..n * n)
+            .map(|k| {
+                MaterialPair::new(
+                    &scene.materials[k / n],
+                    &scene.materials[k % n],
+                    &scene.fluid,
+                )
+            })
+            .collect();
+        let rules = ContactRules {
+            stiffness: spec
+                .contact
+                .stiffness_n_per_m
+                .map_or(StiffnessRule::QuarterRadiusOverlap, StiffnessRule::Constant),
+            damping: spec.contact.damping_kg_per_s.map_or(
+                DampingRule::Restitution(spec.contact.restitution.unwrap_or(0.01)),
+                DampingRule::Constant,
+            ),
+        };
+        let terms = SurfaceTerms {
+            van_der_waals: spec.forces.van_der_waals,
+            double_layer: spec.forces.double_layer,
+        };
+        let mut model = Model {
+            materials: scene.materials.clone(),
+            fluid: scene.fluid.clone(),
+            terms,
+            rules,
+            gravity: if spec.forces.gravity {
+                spec.forces.gravity_m_per_s2
+            } else {
+                0.0
+            },
+            drag: spec.forces.drag,
+            buoyancy: spec.forces.buoyancy,
+            pairs,
+            cutoffs: vec![0.0; n * n],
+            safety_factor: spec.time.safety_factor.unwrap_or(10.0),
+            dt_stable: f64::INFINITY,
+            critical: CriticalPair {
+                description: String::new(),
+                collision_time: f64::INFINITY,
+            },
+            dt: 0.0,
+        };
+        let file = scene.path.display().to_string();
+        let bounds = scene.radius_bounds();
+        let samples = |m: usize| -> Vec<f64> {
+            bounds[m].map_or(Vec::new(), |(lo, hi)| {
+                if lo == hi {
+                    vec![lo]
+                } else {
+                    (0..RADIUS_SAMPLES)
+                        .map(|k| lo * (hi / lo).powf(k as f64 / (RADIUS_SAMPLES - 1) as f64))
+                        .collect()
+                }
+            })
+        };
+        let g_ref = if model.gravity > 0.0 {
+            model.gravity
+        } else {
+            STANDARD_GRAVITY
+        };
+        // Cutoffs first: the time step depends on them through the wells outside contact.
+        for mi in 0..n {
+            for mj in mi..n {
+                let mut cutoff: f64 = 0.0;
+                if terms.any() {
+                    for &ri in &samples(mi) {
+                        for &rj in &samples(mj) {
+                            cutoff = cutoff.max(match scene.cutoff {
+                                CutoffRule::Gap(g) => g,
+                                CutoffRule::WeightFraction(f) => {
+                                    let weight = g_ref * model.mass(mi, ri).min(model.mass(mj, rj));
+                                    cutoff_gap(
+                                        &model.pair(mi, mj).surface_forces(ri, rj, terms),
+                                        f * weight,
+                                        MAX_CUTOFF,
+                                    )
+                                }
+                            });
+                        }
+                    }
+                }
+                model.cutoffs[mi * n + mj] = cutoff;
+                model.cutoffs[mj * n + mi] = cutoff;
+            }
+        }
+        for mi in 0..n {
+            for mj in mi..n {
+                for &ri in &samples(mi) {
+                    for &rj in &samples(mj) {
+                        let c = model.contact(mi, mj, ri, rj).map_err(|source| {
+                            ModelError::Stiffness {
+                                file: file.clone(),
+                                source,
+                            }
+                        })?;
+                        let pair_name = format!(
+                            "{}-{} pair of radii {:.3} um and {:.3} um",
+                            model.materials[mi].name,
+                            model.materials[mj].name,
+                            ri * 1e6,
+                            rj * 1e6
+                        );
+                        let tc = c.contact.collision_time(c.effective_mass);
+                        if tc < model.critical.collision_time {
+                            model.critical = CriticalPair {
+                                description: format!("{pair_name} in contact"),
+                                collision_time: tc,
+                            };
+                        }
+                        if let Some((gap, k, tw)) = c.well() {
+                            if tw < model.critical.collision_time {
+                                model.critical = CriticalPair {
+                                    description: format!(
+                                        "{pair_name} in the well at {:.3} nm (k = {k:.3e} N/m)",
+                                        gap * 1e9
+                                    ),
+                                    collision_time: tw,
+                                };
+                            }
+                        }
+                    }
+                }
+            }
+            for &r in &samples(mi) {
+                let wall = model
+                    .wall_contact(mi, r)
+                    .map_err(|source| ModelError::Stiffness {
+                        file: file.clone(),
+                        source,
+                    })?;
+                let tc = wall.collision_time(model.mass(mi, r));
+                if tc < model.critical.collision_time {
+                    model.critical = CriticalPair {
+                        description: format!(
+                            "{} particle of radius {:.3} um on a wall",
+                            model.materials[mi].name,
+                            r * 1e6
+                        ),
+                        collision_time: tc,
+                    };
+                }
+            }
+        }
+        model.dt_stable = model.critical.collision_time / model.safety_factor;
+        model.dt = match spec.time.dt_s {
+            Some(dt) if dt > model.dt_stable && !spec.time.allow_unstable_dt => {
+                return Err(ModelError::UnstableDt {
+                    file,
+                    dt,
+                    limit: model.dt_stable,
+                    tc: model.critical.collision_time,
+                    pair: model.critical.description.clone(),
+                    c: model.safety_factor,
+                });
+            }
+            Some(dt) => dt,
+            None => model.dt_stable,
+        };
+        Ok(model)
+    }
+
+    pub fn pair(&self, mi: usize, mj: usize) -> &MaterialPair {
+        &self.pairs[mi * self.materials.len() + mj]
+    }
+
+    /// Adhesion cutoff gap of a pair of materials [m].
+    pub fn cutoff(&self, mi: usize, mj: usize) -> f64 {
+        self.cutoffs[mi * self.materials.len() + mj]
+    }
+
+    /// Largest cutoff of any pair [m].
+    pub fn max_cutoff(&self) -> f64 {
+        self.cutoffs.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Mass of a sphere of material `m` and radius `r` [kg].
+    pub fn mass(&self, m: usize, r: f64) -> f64 {
+        4.0 / 3.0 * PI * r.powi(3) * self.materials[m].density
+    }
+
+    /// Net downward body force on a sphere: weight, less buoyancy when switched on [N].
+    pub fn body_force(&self, m: usize, r: f64) -> f64 {
+        let rho_f = if self.buoyancy {
+            self.fluid.density
+        } else {
+            0.0
+        };
+        -self.gravity * 4.0 / 3.0 * PI * r.powi(3) * (self.materials[m].density - rho_f)
+    }
+
+    /// The interaction of particles of materials `mi`, `mj` and radii `ri`, `rj` [m].
+    pub fn contact(
+        &self,
+        mi: usize,
+        mj: usize,
+        ri: f64,
+        rj: f64,
+    ) -> Result<Interaction, NoStiffness> {
+        let pair = self.pair(mi, mj);
+        let m_eff = effective_mass(self.mass(mi, ri), self.mass(mj, rj));
+        let adhesion = self
+            .terms
+            .any()
+            .then(|| Adhesion::new(pair.surface_forces(ri, rj, self.terms), self.cutoff(mi, mj)));
+        Ok(Interaction {
+            adhesion,
+            contact: self.rules.contact(pair, ri, rj, m_eff)?,
+            effective_mass: m_eff,
+        })
+    }
+
+    /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
+    /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
+    pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {
+        self.rules.contact(self.pair(m, m), r, r, self.mass(m, r))
+    }
+}

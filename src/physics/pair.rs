@@ -1,0 +1,236 @@
+//! Interaction laws composed per pair of materials, as MercuryDPM composes a contact law
+//! from a normal part and an adhesive part: the surface forces a scene switches on (Eq 3-12),
+//! and the contact's stiffness and damping rules (Eq 26, 27).
+
+use super::adhesion::SurfaceForces;
+use super::contact::{
+    SpringDashpot, damping_for_restitution, stiffness_for_quarter_radius_overlap,
+};
+use super::double_layer::DoubleLayer;
+use super::material::{Fluid, Material, hamaker_constant};
+use super::van_der_waals::VanDerWaals;
+
+/// Surface forces act at the contact radius R_c = R / 10 of each particle (Eq 11).
+pub const CONTACT_RADIUS_FRACTION: f64 = 0.1;
+
+/// Which surface-force terms a scene applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SurfaceTerms {
+    pub van_der_waals: bool,
+    pub double_layer: bool,
+}
+
+impl SurfaceTerms {
+    pub const ALL: SurfaceTerms = SurfaceTerms {
+        van_der_waals: true,
+        double_layer: true,
+    };
+    pub const NONE: SurfaceTerms = SurfaceTerms {
+        van_der_waals: false,
+        double_layer: false,
+    };
+
+    pub fn any(&self) -> bool {
+        self.van_der_waals || self.double_layer
+    }
+}
+
+/// Properties of a pair of materials across the pore solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MaterialPair {
+    /// Hamaker constant A(1-3-2) [J] (Eq 3).
+    pub hamaker: f64,
+    /// Debye parameter kappa [1/m].
+    pub kappa: f64,
+    /// psi_1 psi_2 [V^2] (Eq 8).
+    pub potential_product: f64,
+    /// Relative permittivity of the solution [-].
+    pub fluid_permittivity: f64,
+}
+
+impl MaterialPair {
+    pub fn new(m1: &Material, m2: &Material, fluid: &Fluid) -> Self {
+        MaterialPair {
+            hamaker: hamaker_constant(m1, m2, fluid),
+            kappa: fluid.debye_parameter(),
+            potential_product: m1.surface_potential * m2.surface_potential,
+            fluid_permittivity: fluid.permittivity,
+        }
+    }
+
+    /// The bare surface forces (Eq 12) between particles of radii `r1`, `r2` [m].
+    pub fn surface_forces(&self, r1: f64, r2: f64, terms: SurfaceTerms) -> SurfaceForces {
+        let (rc1, rc2) = (r1 * CONTACT_RADIUS_FRACTION, r2 * CONTACT_RADIUS_FRACTION);
+        SurfaceForces {
+            van_der_waals: terms.van_der_waals.then_some(VanDerWaals {
+                hamaker: self.hamaker,
+                r1: rc1,
+                r2: rc2,
+            }),
+            double_layer: terms.double_layer.then(|| DoubleLayer {
+                energy_scale: DoubleLayer::new(
+                    rc1,
+                    rc2,
+                    self.fluid_permittivity,
+                    self.kappa,
+                    1.0,
+                    1.0,
+                )
+                .energy_scale
+                    * self.potential_product,
+                kappa: self.kappa,
+            }),
+        }
+    }
+}
+
+/// How each contact gets its stiffness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StiffnessRule {
+    /// Eq 26, k = 4 F_adh(0) / R_min, from the full law of the two materials (both terms),
+    /// whichever terms the scene applies: a run without adhesion keeps the stiffness of the
+    /// run with it and differs only in the force (PHYSICS.md item 10). Where F_adh(0) <= 0
+    /// (double layer stronger than van der Waals at contact), van der Waals alone sets it:
+    /// k = 4 F_vdW(0) / R_min, the stiffness the attraction alone would need.
+    QuarterRadiusOverlap,
+    /// One stiffness k [N/m] for every contact.
+    Constant(f64),
+}
+
+/// How each contact gets its damping.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DampingRule {
+    /// Damping for a normal coefficient of restitution e (corrected Eq 27).
+    Restitution(f64),
+    /// One damping coefficient gamma [kg/s] for every contact.
+    Constant(f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRules {
+    pub stiffness: StiffnessRule,
+    pub damping: DampingRule,
+}
+
+/// Why a contact could not be given a stiffness.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "Eq 26 gives no stiffness for radii {r1:e} m and {r2:e} m: the Hamaker constant {hamaker:e} J is not attractive; set contact.stiffness_n_per_m"
+)]
+pub struct NoStiffness {
+    pub r1: f64,
+    pub r2: f64,
+    pub hamaker: f64,
+}
+
+impl ContactRules {
+    /// The spring-dashpot between particles of radii `r1`, `r2` [m] and effective mass `m_eff` [kg].
+    pub fn contact(
+        &self,
+        pair: &MaterialPair,
+        r1: f64,
+        r2: f64,
+        m_eff: f64,
+    ) -> Result<SpringDashpot, NoStiffness> {
+        let stiffness = match self.stiffness {
+            StiffnessRule::Constant(k) => k,
+            StiffnessRule::QuarterRadiusOverlap => {
+                let r_min = r1.min(r2);
+                let full = pair.surface_forces(r1, r2, SurfaceTerms::ALL).adhesion(0.0);
+                let vdw = pair.surface_forces(
+                    r1,
+                    r2,
+                    SurfaceTerms {
+                        van_der_waals: true,
+                        double_layer: false,
+                    },
+                );
+                let at_contact = if full > 0.0 { full } else { vdw.adhesion(0.0) };
+                if at_contact <= 0.0 {
+                    return Err(NoStiffness {
+                        r1,
+                        r2,
+                        hamaker: pair.hamaker,
+                    });
+                }
+                stiffness_for_quarter_radius_overlap(at_contact, r_min)
+            }
+        };
+        let damping = match self.damping {
+            DampingRule::Constant(g) => g,
+            DampingRule::Restitution(e) => damping_for_restitution(e, m_eff, stiffness),
+        };
+        Ok(SpringDashpot { stiffness, damping })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::material::tests::table1;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn paper_stiffness_of_the_smallest_clinker_pair_is_near_0_08_n_per_m() {
+        // PHYSICS.md item 14: contact gives about 0.080 N/m for R ~ 0.8 um.
+        let (m, fluid) = table1();
+        let pair = MaterialPair::new(&m[0], &m[0], &fluid);
+        let rules = ContactRules {
+            stiffness: StiffnessRule::QuarterRadiusOverlap,
+            damping: DampingRule::Restitution(0.01),
+        };
+        let c = rules.contact(&pair, 0.811e-6, 0.811e-6, 1e-15).unwrap();
+        assert_relative_eq!(c.stiffness, 0.080, max_relative = 0.05);
+    }
+
+    #[test]
+    fn double_layer_uses_the_product_of_potentials() {
+        let (m, fluid) = table1();
+        let pair = MaterialPair::new(&m[0], &m[1], &fluid);
+        let direct = DoubleLayer::new(
+            0.1e-6,
+            0.2e-6,
+            fluid.permittivity,
+            fluid.debye_parameter(),
+            0.049,
+            0.015,
+        );
+        let composed = pair
+            .surface_forces(1e-6, 2e-6, SurfaceTerms::ALL)
+            .double_layer
+            .unwrap();
+        assert_relative_eq!(
+            composed.energy_scale,
+            direct.energy_scale,
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
+    fn repulsive_contact_falls_back_to_van_der_waals_stiffness() {
+        let (mut m, fluid) = table1();
+        m[0].surface_potential = 0.5; // double layer far stronger than van der Waals at contact
+        let pair = MaterialPair::new(&m[0], &m[0], &fluid);
+        assert!(
+            pair.surface_forces(1e-6, 1e-6, SurfaceTerms::ALL)
+                .adhesion(0.0)
+                < 0.0
+        );
+        let rules = ContactRules {
+            stiffness: StiffnessRule::QuarterRadiusOverlap,
+            damping: DampingRule::Restitution(0.5),
+        };
+        let k = rules.contact(&pair, 1e-6, 1e-6, 1e-15).unwrap().stiffness;
+        let vdw = pair
+            .surface_forces(
+                1e-6,
+                1e-6,
+                SurfaceTerms {
+                    van_der_waals: true,
+                    double_layer: false,
+                },
+            )
+            .adhesion(0.0);
+        assert_relative_eq!(k, 4.0 * vdw / 1e-6, max_relative = 1e-12);
+    }
+}

@@ -1,0 +1,102 @@
+//! Retarded van der Waals attraction between two spheres (Eq 2, 5, 6, 10, 11).
+
+use super::GapLaw;
+use super::retardation::{retardation, retardation_derivative};
+
+/// Offset of the van der Waals distance from the surface gap, h_v = d + 0.1 nm [m] (Eq 10).
+pub const VDW_DISTANCE_OFFSET: f64 = 0.1e-9;
+
+/// Van der Waals interaction of two spheres of contact radii `r1`, `r2` [m] (Eq 11:
+/// R_c = R / 10, applied by the caller) with Hamaker constant `hamaker` [J].
+///
+/// U(d) = -A f_R(h_v) H(h_v) (Eq 2), with h_v = d + 0.1 nm (Eq 10) and Hamaker's exact
+/// geometric term (Eq 5), s = h^2 + 2 (R1 + R2) h:
+///
+/// H(h) = 1/6 [ 2 R1 R2 / s + 2 R1 R2 / (s + 4 R1 R2) + ln( s / (s + 4 R1 R2) ) ]
+///
+/// The force (Eq 6) is -dU/dd = A (f_R dH/dh + H df_R/dh), negative (attractive); the
+/// paper's F_vdW is its magnitude (PHYSICS.md item 3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VanDerWaals {
+    pub hamaker: f64,
+    pub r1: f64,
+    pub r2: f64,
+}
+
+impl VanDerWaals {
+    /// Geometric term H(h) of Eq 5 [-] and its derivative dH/dh [1/m].
+    pub fn geometric(&self, h: f64) -> (f64, f64) {
+        let (r1, r2) = (self.r1, self.r2);
+        let p = 2.0 * r1 * r2;
+        let s = h * h + 2.0 * (r1 + r2) * h;
+        let t = s + 2.0 * p;
+        let ds = 2.0 * h + 2.0 * (r1 + r2);
+        // ln(s/t) as ln(1 - 2p/t) keeps precision when s << t (small gaps between large spheres).
+        let log_term = (-2.0 * p / t).ln_1p();
+        let value = (p / s + p / t + log_term) / 6.0;
+        let derivative = (-p * ds / (s * s) - p * ds / (t * t) + ds / s - ds / t) / 6.0;
+        (value, derivative)
+    }
+
+    /// F_vdW of Eq 6 as a magnitude [N]: positive for attraction.
+    pub fn attraction(&self, gap: f64) -> f64 {
+        -self.force(gap)
+    }
+}
+
+impl GapLaw for VanDerWaals {
+    fn energy(&self, gap: f64) -> f64 {
+        let h = gap + VDW_DISTANCE_OFFSET;
+        -self.hamaker * retardation(h) * self.geometric(h).0
+    }
+
+    fn force(&self, gap: f64) -> f64 {
+        let h = gap + VDW_DISTANCE_OFFSET;
+        let (value, derivative) = self.geometric(h);
+        self.hamaker * (retardation(h) * derivative + value * retardation_derivative(h))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::testing::{assert_force_is_minus_energy_gradient, gaps_nm_0_05_to_100};
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn geometric_term_derivative_matches_finite_difference() {
+        let law = VanDerWaals {
+            hamaker: 3e-20,
+            r1: 0.08e-6,
+            r2: 0.75e-6,
+        };
+        for h in [1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6] {
+            let step = h * 1e-5;
+            let numeric = (law.geometric(h + step).0 - law.geometric(h - step).0) / (2.0 * step);
+            assert_relative_eq!(law.geometric(h).1, numeric, max_relative = 1e-5);
+        }
+    }
+
+    #[test]
+    fn small_gaps_approach_the_derjaguin_limit() {
+        // For h << R the sphere-sphere term tends to R_eff / (6 h), the force to A R_eff f_R / (6 h^2).
+        let law = VanDerWaals {
+            hamaker: 3e-20,
+            r1: 0.5e-6,
+            r2: 0.5e-6,
+        };
+        let h = 0.2e-9;
+        let reff = 0.25e-6;
+        assert_relative_eq!(law.geometric(h).0, reff / (6.0 * h), max_relative = 2e-3);
+    }
+
+    #[test]
+    fn force_is_minus_energy_gradient() {
+        let law = VanDerWaals {
+            hamaker: 3.036e-20,
+            r1: 0.08e-6,
+            r2: 0.08e-6,
+        };
+        assert_force_is_minus_energy_gradient(&law, &gaps_nm_0_05_to_100(), "van der Waals");
+    }
+}

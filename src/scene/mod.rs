@@ -1,0 +1,438 @@
+//! Scenes: the TOML file, its validation into SI quantities, size distributions and insertion.
+
+pub mod distribution;
+pub mod insertion;
+pub mod schema;
+
+use crate::physics::constants::{NM, UM};
+use crate::physics::material::{Fluid, Material};
+use distribution::Distribution;
+use schema::SceneFile;
+use std::path::{Path, PathBuf};
+
+/// A scene error that names the file, the key and what is allowed.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {key}: {message}", file.display())]
+pub struct SceneError {
+    pub file: PathBuf,
+    pub key: String,
+    pub message: String,
+}
+
+/// How far the adhesive force reaches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CutoffRule {
+    /// |F_adh| below this fraction of the lighter particle's weight.
+    WeightFraction(f64),
+    /// A fixed gap [m].
+    Gap(f64),
+}
+
+/// One particle given explicitly (from a CSV start file).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlacedParticle {
+    pub position: [f64; 3],
+    pub radius: f64,
+    pub material: usize,
+}
+
+/// Where the particles come from.
+#[derive(Debug, Clone)]
+pub enum Population {
+    Random(Vec<ParticleSet>),
+    Placed(Vec<PlacedParticle>),
+}
+
+#[derive(Debug, Clone)]
+pub struct ParticleSet {
+    pub material: usize,
+    pub count: usize,
+    pub radius: Distribution,
+}
+
+/// A validated scene in SI units.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub name: String,
+    pub path: PathBuf,
+    /// The scene file exactly as read, for the recording's attachment.
+    pub source: String,
+    pub spec: SceneFile,
+    pub fluid: Fluid,
+    pub materials: Vec<Material>,
+    /// Box size [m].
+    pub box_size: [f64; 3],
+    pub population: Population,
+    /// Insertion region corners [m].
+    pub insertion_min: [f64; 3],
+    pub insertion_max: [f64; 3],
+    /// Minimum surface gap at insertion [m].
+    pub min_separation: f64,
+    pub cutoff: CutoffRule,
+    /// Verlet skin [m].
+    pub skin: f64,
+}
+
+impl Scene {
+    /// Reads, parses and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let source = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: path.into(),
+            key: "(file)".into(),
+            message: format!("cannot read the scene file: {e}"),
+        })?;
+        Scene::parse(path, &source)
+    }
+
+    /// Parses and validates scene text; `path` names it in errors and anchors relative paths.
+    pub fn parse(path: &Path, source: &str) -> Result<Scene, SceneError> {
+        let spec: SceneFile = toml::from_str(source).map_err(|e| SceneError {
+            file: path.into(),
+            key: e
+                .span()
+                .map(|s| key_at(source, s.start))
+                .unwrap_or_else(|| "(toml)".into()),
+            message: e.message().to_string(),
+        })?;
+        Validator { path }.scene(spec, source)
+    }
+
+    /// Index of a material given by name or 1-based index.
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        find_material(&self.materials, name)
+    }
+
+    /// Smallest and largest radius [m] of each material that this scene can produce.
+    pub fn radius_bounds(&self) -> Vec<Option<(f64, f64)>> {
+        let mut bounds = vec![None; self.materials.len()];
+        let mut widen = |m: usize, lo: f64, hi: f64| {
+            let b: &mut Option<(f64, f64)> = &mut bounds[m];
+            *b = Some(b.map_or((lo, hi), |(a, c)| (a.min(lo), c.max(hi))));
+        };
+        match &self.population {
+            Population::Random(sets) => {
+                for s in sets.iter().filter(|s| s.count > 0) {
+                    let (lo, hi) = s.radius.bounds();
+                    widen(s.material, lo, hi);
+                }
+            }
+            Population::Placed(ps) => ps
+                .iter()
+                .for_each(|p| widen(p.material, p.radius, p.radius)),
+        }
+        bounds
+    }
+}
+
+fn find_material(materials: &[Material], name: &str) -> Option<usize> {
+    materials.iter().position(|m| m.name == name).or_else(|| {
+        name.parse::<usize>()
+            .ok()
+            .filter(|&i| i >= 1 && i <= materials.len())
+            .map(|i| i - 1)
+    })
+}
+
+/// The dotted key of the TOML table or assignment in force at byte `offset` of `source`.
+fn key_at(source: &str, offset: usize) -> String {
+    let before = &source[..offset.min(source.len())];
+    let table = before.lines().rev().find_map(|l| {
+        l.trim()
+            .strip_prefix('[')
+            .map(|t| t.trim_matches(|c| c == '[' || c == ']').to_string())
+    });
+    let line = before.lines().last().unwrap_or("");
+    let key = line
+        .split('=')
+        .next()
+        .map(str::trim)
+        .filter(|k| !k.is_empty() && !line.trim_start().starts_with('['));
+    match (table, key) {
+        (Some(t), Some(k)) => format!("{t}.{k}"),
+        (Some(t), None) => t,
+        (None, Some(k)) => k.to_string(),
+        (None, None) => "(top level)".into(),
+    }
+}
+
+struct Validator<'a> {
+    path: &'a Path,
+}
+
+impl Validator<'_> {
+    fn err(&self, key: impl Into<String>, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: self.path.into(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, SceneError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be a finite number > 0, got {v}")))
+        }
+    }
+
+    fn at_least(&self, key: &str, v: f64, min: f64) -> Result<f64, SceneError> {
+        if v.is_finite() && v >= min {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be a finite number >= {min}, got {v}")))
+        }
+    }
+
+    fn scene(&self, spec: SceneFile, source: &str) -> Result<Scene, SceneError> {
+        let f = &spec.fluid;
+        let fluid = Fluid {
+            temperature: self.positive("fluid.temperature_k", f.temperature_k)?,
+            ionic_strength: self.at_least(
+                "fluid.ionic_strength_mol_per_m3",
+                f.ionic_strength_mol_per_m3,
+                0.0,
+            )?,
+            permittivity: self.at_least("fluid.permittivity", f.permittivity, 1.0)?,
+            refractive_index: self.at_least("fluid.refractive_index", f.refractive_index, 1.0)?,
+            uv_frequency: self.positive("fluid.uv_frequency_hz", f.uv_frequency_hz)?,
+            viscosity: self.positive("fluid.viscosity_pa_s", f.viscosity_pa_s)?,
+            density: self.at_least("fluid.density_kg_per_m3", f.density_kg_per_m3, 0.0)?,
+        };
+        if spec.materials.is_empty() {
+            return Err(self.err("material", "at least one [[material]] table is required"));
+        }
+        let mut materials = Vec::new();
+        for (i, m) in spec.materials.iter().enumerate() {
+            let key = |k: &str| format!("material[{}].{k} ({})", i + 1, m.name);
+            if m.name.is_empty() || materials.iter().any(|o: &Material| o.name == m.name) {
+                return Err(self.err(key("name"), "names must be non-empty and unique"));
+            }
+            if !m.surface_potential_v.is_finite() {
+                return Err(self.err(key("surface_potential_v"), "must be a finite number [V]"));
+            }
+            materials.push(Material {
+                name: m.name.clone(),
+                density: self.positive(&key("density_kg_per_m3"), m.density_kg_per_m3)?,
+                surface_potential: m.surface_potential_v,
+                permittivity: self.at_least(&key("permittivity"), m.permittivity, 1.0)?,
+                refractive_index: self.at_least(
+                    &key("refractive_index"),
+                    m.refractive_index,
+                    1.0,
+                )?,
+            });
+        }
+        let mut box_size = [0.0; 3];
+        for a in 0..3 {
+            box_size[a] = self.positive(&format!("box.size_um[{a}]"), spec.domain.size_um[a])? * UM;
+        }
+        let population = match &spec.start {
+            Some(start) => Population::Placed(self.csv(start, &materials, box_size)?),
+            None => {
+                if spec.particles.is_empty() {
+                    return Err(self.err("particles", "give [[particles]] sets or start.csv"));
+                }
+                let mut sets = Vec::new();
+                for (i, p) in spec.particles.iter().enumerate() {
+                    let key = |k: &str| format!("particles[{}].{k}", i + 1);
+                    let material = find_material(&materials, &p.material).ok_or_else(|| {
+                        let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+                        self.err(
+                            key("material"),
+                            format!(
+                                "unknown material '{}'; known: {}",
+                                p.material,
+                                names.join(", ")
+                            ),
+                        )
+                    })?;
+                    if p.count < 0 {
+                        return Err(
+                            self.err(key("count"), format!("must be >= 0, got {}", p.count))
+                        );
+                    }
+                    let radius = Distribution::from_spec(&p.radius)
+                        .map_err(|m| self.err(key("radius"), m))?;
+                    sets.push(ParticleSet {
+                        material,
+                        count: p.count as usize,
+                        radius,
+                    });
+                }
+                Population::Random(sets)
+            }
+        };
+        let ins = &spec.insertion;
+        let insertion_min = ins.min_um.map_or([0.0; 3], |v| v.map(|x| x * UM));
+        let insertion_max = ins.max_um.map_or(box_size, |v| v.map(|x| x * UM));
+        for a in 0..3 {
+            if !(insertion_min[a] >= 0.0
+                && insertion_min[a] < insertion_max[a]
+                && insertion_max[a] <= box_size[a] * (1.0 + 1e-12))
+            {
+                return Err(self.err(
+                    "insertion.min_um / insertion.max_um",
+                    format!(
+                        "axis {a}: need 0 <= min < max <= box size ({} um)",
+                        box_size[a] / UM
+                    ),
+                ));
+            }
+        }
+        let min_separation = self.at_least(
+            "insertion.min_separation_nm",
+            ins.min_separation_nm.unwrap_or(10.0),
+            0.0,
+        )? * NM;
+        let cutoff = match (
+            spec.adhesion.cutoff_nm,
+            spec.adhesion.cutoff_weight_fraction,
+        ) {
+            (Some(_), Some(_)) => {
+                return Err(self.err(
+                    "adhesion",
+                    "give cutoff_nm or cutoff_weight_fraction, not both",
+                ));
+            }
+            (Some(nm), None) => CutoffRule::Gap(self.at_least("adhesion.cutoff_nm", nm, 0.0)? * NM),
+            (None, w) => CutoffRule::WeightFraction(
+                self.positive("adhesion.cutoff_weight_fraction", w.unwrap_or(0.01))?,
+            ),
+        };
+        if let Some(k) = spec.contact.stiffness_n_per_m {
+            self.positive("contact.stiffness_n_per_m", k)?;
+        }
+        match (spec.contact.restitution, spec.contact.damping_kg_per_s) {
+            (Some(_), Some(_)) => {
+                return Err(self.err("contact", "give restitution or damping_kg_per_s, not both"));
+            }
+            (Some(e), None) if !(e > 0.0 && e <= 1.0) => {
+                return Err(self.err("contact.restitution", format!("must be in (0, 1], got {e}")));
+            }
+            (None, Some(g)) => {
+                self.at_least("contact.damping_kg_per_s", g, 0.0)?;
+            }
+            _ => {}
+        }
+        self.positive("time.duration_s", spec.time.duration_s)?;
+        if let Some(c) = spec.time.safety_factor {
+            self.at_least("time.safety_factor", c, 1.0)?;
+        }
+        if let Some(dt) = spec.time.dt_s {
+            self.positive("time.dt_s", dt)?;
+        }
+        self.positive("output.frame_interval_s", spec.output.frame_interval_s)?;
+        if let Some(l) = spec.output.live_interval_s {
+            self.positive("output.live_interval_s", l)?;
+        }
+        if spec.output.levels == 0 {
+            return Err(self.err("output.levels", "must be >= 1"));
+        }
+        if spec.forces.gravity {
+            self.positive("forces.gravity_m_per_s2", spec.forces.gravity_m_per_s2)?;
+        }
+        if let Some(s) = &spec.settle {
+            self.positive("settle.kinetic_energy_j", s.kinetic_energy_j)?;
+            self.positive("settle.max_speed_m_per_s", s.max_speed_m_per_s)?;
+            self.at_least("settle.hold_s", s.hold_s, 0.0)?;
+        }
+        self.positive(
+            "watchdog.max_overlap_over_rmin",
+            spec.watchdog.max_overlap_over_rmin,
+        )?;
+        self.positive(
+            "watchdog.max_speed_m_per_s",
+            spec.watchdog.max_speed_m_per_s,
+        )?;
+        let skin =
+            self.positive("neighbours.skin_um", spec.neighbours.skin_um.unwrap_or(0.3))? * UM;
+        let name = spec.name.clone().unwrap_or_else(|| {
+            self.path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scene".into())
+        });
+        Ok(Scene {
+            name,
+            path: self.path.into(),
+            source: source.into(),
+            spec,
+            fluid,
+            materials,
+            box_size,
+            population,
+            insertion_min,
+            insertion_max,
+            min_separation,
+            cutoff,
+            skin,
+        })
+    }
+
+    fn csv(
+        &self,
+        start: &schema::StartSpec,
+        materials: &[Material],
+        box_size: [f64; 3],
+    ) -> Result<Vec<PlacedParticle>, SceneError> {
+        let file = self
+            .path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&start.csv);
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| self.err("start.csv", format!("cannot read {}: {e}", file.display())))?;
+        let mut lines = text.lines();
+        let header = lines.next().unwrap_or("").trim();
+        if header != "x_m,y_m,z_m,radius_m,material" {
+            return Err(self.err(
+                "start.csv",
+                format!(
+                    "{}: header must be x_m,y_m,z_m,radius_m,material, got '{header}'",
+                    file.display()
+                ),
+            ));
+        }
+        let mut out = Vec::new();
+        for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+            let bad = |what: &str| {
+                self.err(
+                    "start.csv",
+                    format!("{} line {}: {what}", file.display(), n + 2),
+                )
+            };
+            let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+            if cols.len() != 5 {
+                return Err(bad("expected 5 columns"));
+            }
+            let num = |i: usize| {
+                cols[i]
+                    .parse::<f64>()
+                    .map_err(|_| bad(&format!("column {} is not a number", i + 1)))
+            };
+            let position = [num(0)?, num(1)?, num(2)?];
+            let radius = num(3)?;
+            if !(radius > 0.0 && radius.is_finite()) {
+                return Err(bad("radius_m must be > 0"));
+            }
+            if (0..3).any(|a| !(position[a] >= 0.0 && position[a] <= box_size[a])) {
+                return Err(bad("the centre lies outside the box"));
+            }
+            let material = find_material(materials, cols[4])
+                .ok_or_else(|| bad(&format!("unknown material '{}'", cols[4])))?;
+            out.push(PlacedParticle {
+                position,
+                radius,
+                material,
+            });
+        }
+        if out.is_empty() {
+            return Err(self.err(
+                "start.csv",
+                format!("{} holds no particles", file.display()),
+            ));
+        }
+        Ok(out)
+    }
+}
