@@ -60,9 +60,6 @@ impl Frame {
     }
 
     pub fn max_speed(&self) -> f64 {
-        self.velocity
-            .iter()
-            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
-            .fold(0.0, f64::max)
+        self.velocity.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max)
     }
 }

@@ -11,9 +11,7 @@
 use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::material::{Fluid, Material};
-use crate::physics::pair::{
-    ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms,
-};
+use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
 use crate::scene::{CutoffRule, Scene};
 use std::f64::consts::PI;
 
@@ -31,14 +29,7 @@ pub enum ModelError {
     #[error(
         "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s (t_c = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
     )]
-    UnstableDt {
-        file: String,
-        dt: f64,
-        limit: f64,
-        tc: f64,
-        pair: String,
-        c: f64,
-    },
+    UnstableDt { file: String, dt: f64, limit: f64, tc: f64, pair: String, c: f64 },
 }
 
 /// The interaction of one pair of particles.
@@ -53,9 +44,7 @@ impl Interaction {
     /// The stiffest well outside contact, if the double layer makes one: (gap [m], stiffness
     /// [N/m], half period pi sqrt(m_eff / k) [s]).
     pub fn well(&self) -> Option<(f64, f64, f64)> {
-        let (gap, k) = self
-            .adhesion
-            .and_then(|a| secondary_minimum(&a.bare, a.cutoff))?;
+        let (gap, k) = self.adhesion.and_then(|a| secondary_minimum(&a.bare, a.cutoff))?;
         Some((gap, k, PI * (self.effective_mass / k).sqrt()))
     }
 
@@ -99,48 +88,32 @@ impl Model {
         let spec = &scene.spec;
         let n = scene.materials.len();
         let pairs: Vec<MaterialPair> = (0..n * n)
-            .map(|k| {
-                MaterialPair::new(
-                    &scene.materials[k / n],
-                    &scene.materials[k % n],
-                    &scene.fluid,
-                )
-            })
+            .map(|k| MaterialPair::new(&scene.materials[k / n], &scene.materials[k % n], &scene.fluid))
             .collect();
         let rules = ContactRules {
             stiffness: spec
                 .contact
                 .stiffness_n_per_m
                 .map_or(StiffnessRule::QuarterRadiusOverlap, StiffnessRule::Constant),
-            damping: spec.contact.damping_kg_per_s.map_or(
-                DampingRule::Restitution(spec.contact.restitution.unwrap_or(0.01)),
-                DampingRule::Constant,
-            ),
+            damping: spec
+                .contact
+                .damping_kg_per_s
+                .map_or(DampingRule::Restitution(spec.contact.restitution.unwrap_or(0.01)), DampingRule::Constant),
         };
-        let terms = SurfaceTerms {
-            van_der_waals: spec.forces.van_der_waals,
-            double_layer: spec.forces.double_layer,
-        };
+        let terms = SurfaceTerms { van_der_waals: spec.forces.van_der_waals, double_layer: spec.forces.double_layer };
         let mut model = Model {
             materials: scene.materials.clone(),
             fluid: scene.fluid.clone(),
             terms,
             rules,
-            gravity: if spec.forces.gravity {
-                spec.forces.gravity_m_per_s2
-            } else {
-                0.0
-            },
+            gravity: if spec.forces.gravity { spec.forces.gravity_m_per_s2 } else { 0.0 },
             drag: spec.forces.drag,
             buoyancy: spec.forces.buoyancy,
             pairs,
             cutoffs: vec![0.0; n * n],
             safety_factor: spec.time.safety_factor.unwrap_or(10.0),
             dt_stable: f64::INFINITY,
-            critical: CriticalPair {
-                description: String::new(),
-                collision_time: f64::INFINITY,
-            },
+            critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
             dt: 0.0,
         };
         let file = scene.path.display().to_string();
@@ -150,17 +123,11 @@ impl Model {
                 if lo == hi {
                     vec![lo]
                 } else {
-                    (0..RADIUS_SAMPLES)
-                        .map(|k| lo * (hi / lo).powf(k as f64 / (RADIUS_SAMPLES - 1) as f64))
-                        .collect()
+                    (0..RADIUS_SAMPLES).map(|k| lo * (hi / lo).powf(k as f64 / (RADIUS_SAMPLES - 1) as f64)).collect()
                 }
             })
         };
-        let g_ref = if model.gravity > 0.0 {
-            model.gravity
-        } else {
-            STANDARD_GRAVITY
-        };
+        let g_ref = if model.gravity > 0.0 { model.gravity } else { STANDARD_GRAVITY };
         // Cutoffs first: the time step depends on them through the wells outside contact.
         for mi in 0..n {
             for mj in mi..n {
@@ -190,12 +157,9 @@ impl Model {
             for mj in mi..n {
                 for &ri in &samples(mi) {
                     for &rj in &samples(mj) {
-                        let c = model.contact(mi, mj, ri, rj).map_err(|source| {
-                            ModelError::Stiffness {
-                                file: file.clone(),
-                                source,
-                            }
-                        })?;
+                        let c = model
+                            .contact(mi, mj, ri, rj)
+                            .map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
                         let pair_name = format!(
                             "{}-{} pair of radii {:.3} um and {:.3} um",
                             model.materials[mi].name,
@@ -205,10 +169,8 @@ impl Model {
                         );
                         let tc = c.contact.collision_time(c.effective_mass);
                         if tc < model.critical.collision_time {
-                            model.critical = CriticalPair {
-                                description: format!("{pair_name} in contact"),
-                                collision_time: tc,
-                            };
+                            model.critical =
+                                CriticalPair { description: format!("{pair_name} in contact"), collision_time: tc };
                         }
                         if let Some((gap, k, tw)) = c.well() {
                             if tw < model.critical.collision_time {
@@ -225,12 +187,8 @@ impl Model {
                 }
             }
             for &r in &samples(mi) {
-                let wall = model
-                    .wall_contact(mi, r)
-                    .map_err(|source| ModelError::Stiffness {
-                        file: file.clone(),
-                        source,
-                    })?;
+                let wall =
+                    model.wall_contact(mi, r).map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
                 let tc = wall.collision_time(model.mass(mi, r));
                 if tc < model.critical.collision_time {
                     model.critical = CriticalPair {
@@ -283,33 +241,17 @@ impl Model {
 
     /// Net downward body force on a sphere: weight, less buoyancy when switched on [N].
     pub fn body_force(&self, m: usize, r: f64) -> f64 {
-        let rho_f = if self.buoyancy {
-            self.fluid.density
-        } else {
-            0.0
-        };
+        let rho_f = if self.buoyancy { self.fluid.density } else { 0.0 };
         -self.gravity * 4.0 / 3.0 * PI * r.powi(3) * (self.materials[m].density - rho_f)
     }
 
     /// The interaction of particles of materials `mi`, `mj` and radii `ri`, `rj` [m].
-    pub fn contact(
-        &self,
-        mi: usize,
-        mj: usize,
-        ri: f64,
-        rj: f64,
-    ) -> Result<Interaction, NoStiffness> {
+    pub fn contact(&self, mi: usize, mj: usize, ri: f64, rj: f64) -> Result<Interaction, NoStiffness> {
         let pair = self.pair(mi, mj);
         let m_eff = effective_mass(self.mass(mi, ri), self.mass(mj, rj));
-        let adhesion = self
-            .terms
-            .any()
-            .then(|| Adhesion::new(pair.surface_forces(ri, rj, self.terms), self.cutoff(mi, mj)));
-        Ok(Interaction {
-            adhesion,
-            contact: self.rules.contact(pair, ri, rj, m_eff)?,
-            effective_mass: m_eff,
-        })
+        let adhesion =
+            self.terms.any().then(|| Adhesion::new(pair.surface_forces(ri, rj, self.terms), self.cutoff(mi, mj)));
+        Ok(Interaction { adhesion, contact: self.rules.contact(pair, ri, rj, m_eff)?, effective_mass: m_eff })
     }
 
     /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the

@@ -54,10 +54,7 @@ impl Cadence {
     pub fn of(scene: &Scene, dt: f64) -> Cadence {
         let steps = |t: f64| ((t / dt).round() as u64).max(1);
         let frame_every = steps(scene.spec.output.frame_interval_s);
-        Cadence {
-            frame_every,
-            live_every: scene.spec.output.live_interval_s.map_or(frame_every, steps),
-        }
+        Cadence { frame_every, live_every: scene.spec.output.live_interval_s.map_or(frame_every, steps) }
     }
 }
 
@@ -76,15 +73,7 @@ pub fn frame_stats(
         contacts: s.contacts,
         mean_coordination: s.mean_coordination,
         levels: if z1 > z0 {
-            profile(
-                frame,
-                particles,
-                materials,
-                box_size[0] * box_size[1],
-                z0,
-                z1,
-                levels,
-            )
+            profile(frame, particles, materials, box_size[0] * box_size[1], z0, z1, levels)
         } else {
             Vec::new()
         },
@@ -116,9 +105,7 @@ pub fn run(
         let frame = Arc::new(sim.frame());
         let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
         if to_archive {
-            archive
-                .iter_mut()
-                .try_for_each(|o| o.frame(&frame, &stats))?;
+            archive.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
             // A rebuild at every archived frame makes each frame an exact restart point.
             sim.refresh();
         }
@@ -133,26 +120,12 @@ pub fn run(
                  archive: &mut [Box<dyn Observer>],
                  live: &mut [Box<dyn Observer>]|
      -> anyhow::Result<()> {
-        let e = RunEvent {
-            step: sim.step,
-            time: sim.time,
-            kind,
-            message,
-        };
-        archive
-            .iter_mut()
-            .chain(live.iter_mut())
-            .try_for_each(|o| o.event(&e))
+        let e = RunEvent { step: sim.step, time: sim.time, kind, message };
+        archive.iter_mut().chain(live.iter_mut()).try_for_each(|o| o.event(&e))
     };
     event(
         EventKind::Started,
-        format!(
-            "{} particles, dt = {:e} s, from step {} to {}",
-            particles.len(),
-            sim.model.dt,
-            sim.step,
-            end_step
-        ),
+        format!("{} particles, dt = {:e} s, from step {} to {}", particles.len(), sim.model.dt, sim.step, end_step),
         sim,
         archive,
         live,
@@ -169,10 +142,7 @@ pub fn run(
             break;
         }
         sim.advance();
-        let (archive_now, live_now) = (
-            sim.step % cadence.frame_every == 0,
-            sim.step % cadence.live_every == 0,
-        );
+        let (archive_now, live_now) = (sim.step % cadence.frame_every == 0, sim.step % cadence.live_every == 0);
         if archive_now || live_now {
             last = emit(sim, archive_now, live_now, archive, live)?;
             contacts = last.contacts.iter().filter(|c| c.gap < 0.0).count();
@@ -189,11 +159,7 @@ pub fn run(
             if let Some(settle) = &scene.spec.settle {
                 let calm = sim.state.kinetic_energy() < settle.kinetic_energy_j
                     && sim.state.max_speed() < settle.max_speed_m_per_s;
-                quiet_since = if calm {
-                    quiet_since.or(Some(sim.time))
-                } else {
-                    None
-                };
+                quiet_since = if calm { quiet_since.or(Some(sim.time)) } else { None };
                 if quiet_since.is_some_and(|t0| sim.time - t0 >= settle.hold_s) {
                     end = End::Settled;
                     break;
@@ -215,10 +181,7 @@ pub fn run(
     }
     let (kind, message) = match &end {
         End::Finished => (EventKind::Finished, format!("reached step {}", sim.step)),
-        End::Settled => (
-            EventKind::Settled,
-            "kinetic energy and speed stayed below the settle thresholds".to_string(),
-        ),
+        End::Settled => (EventKind::Settled, "kinetic energy and speed stayed below the settle thresholds".to_string()),
         End::Interrupted => (EventKind::Aborted, "interrupted (SIGINT)".to_string()),
         End::Alarm(a) => (EventKind::Aborted, a.to_string()),
     };

@@ -38,15 +38,9 @@ pub fn disc_intersection(r1: f64, r2: f64, d: f64) -> f64 {
     if d <= (r1 - r2).abs() {
         return PI * r1.min(r2).powi(2);
     }
-    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1))
-        .clamp(-1.0, 1.0)
-        .acos();
-    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2))
-        .clamp(-1.0, 1.0)
-        .acos();
-    let k = ((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2))
-        .max(0.0)
-        .sqrt();
+    let a1 = ((d * d + r1 * r1 - r2 * r2) / (2.0 * d * r1)).clamp(-1.0, 1.0).acos();
+    let a2 = ((d * d + r2 * r2 - r1 * r1) / (2.0 * d * r2)).clamp(-1.0, 1.0).acos();
+    let k = ((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)).max(0.0).sqrt();
     r1 * r1 * a1 + r2 * r2 * a2 - 0.5 * k
 }
 
@@ -155,19 +149,9 @@ fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [L
     if dist2.sqrt() >= particles.radius[a] + particles.radius[b] {
         return;
     }
-    let (ma, mb) = (
-        particles.material[a] as usize,
-        particles.material[b] as usize,
-    );
+    let (ma, mb) = (particles.material[a] as usize, particles.material[b] as usize);
     for lev in out.iter_mut() {
-        let v = lens_in_slab(
-            pa,
-            particles.radius[a],
-            pb,
-            particles.radius[b],
-            lev.z_min_m,
-            lev.z_max_m,
-        );
+        let v = lens_in_slab(pa, particles.radius[a], pb, particles.radius[b], lev.z_min_m, lev.z_max_m);
         lev.by_material[ma] -= 0.5 * v;
         lev.by_material[mb] -= 0.5 * v;
     }
@@ -181,26 +165,15 @@ mod tests {
     fn lattice(positions: Vec<[f64; 3]>, r: f64) -> (Frame, Particles) {
         let n = positions.len();
         (
-            Frame {
-                position: positions,
-                ..Default::default()
-            },
-            Particles {
-                radius: vec![r; n],
-                material: vec![0; n],
-                mass: vec![1.0; n],
-            },
+            Frame { position: positions, ..Default::default() },
+            Particles { radius: vec![r; n], material: vec![0; n], mass: vec![1.0; n] },
         )
     }
 
     #[test]
     fn single_sphere_caps_by_hand() {
         let r = 1.0;
-        assert_relative_eq!(
-            sphere_in_slab(0.0, r, -2.0, 2.0),
-            4.0 / 3.0 * PI,
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(sphere_in_slab(0.0, r, -2.0, 2.0), 4.0 / 3.0 * PI, max_relative = 1e-14);
         // A cap of height h has volume pi h^2 (3r - h) / 3.
         let h = 0.3;
         assert_relative_eq!(
@@ -222,11 +195,7 @@ mod tests {
         for i in 0..n {
             for j in 0..n {
                 for k in 0..n {
-                    pos.push([
-                        (i as f64 + 0.5) * a,
-                        (j as f64 + 0.5) * a,
-                        (k as f64 + 0.5) * a,
-                    ]);
+                    pos.push([(i as f64 + 0.5) * a, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a]);
                 }
             }
         }
@@ -243,22 +212,13 @@ mod tests {
     fn fcc_lattice_is_0_7405() {
         let (a, n) = (1.0f64, 5);
         let r = a / (2.0 * 2f64.sqrt());
-        let basis = [
-            [0.0, 0.0, 0.0],
-            [0.5, 0.5, 0.0],
-            [0.5, 0.0, 0.5],
-            [0.0, 0.5, 0.5],
-        ];
+        let basis = [[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]];
         let mut pos = Vec::new();
         for i in 0..n {
             for j in 0..n {
                 for k in -1..=n {
                     for b in basis {
-                        pos.push([
-                            (i as f64 + b[0] + 0.25) * a,
-                            (j as f64 + b[1] + 0.25) * a,
-                            (k as f64 + b[2]) * a,
-                        ]);
+                        pos.push([(i as f64 + b[0] + 0.25) * a, (j as f64 + b[1] + 0.25) * a, (k as f64 + b[2]) * a]);
                     }
                 }
             }
@@ -268,11 +228,7 @@ mod tests {
         // the slabs span whole lattice periods at arbitrary heights.
         for (z0, z1) in [(0.13, 2.13), (1.0, 3.0), (0.71, 1.71)] {
             let l = &profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z1, 1)[0];
-            assert_relative_eq!(
-                l.packing_density,
-                PI / (3.0 * 2f64.sqrt()),
-                max_relative = 1e-12
-            );
+            assert_relative_eq!(l.packing_density, PI / (3.0 * 2f64.sqrt()), max_relative = 1e-12);
         }
     }
 
@@ -282,34 +238,17 @@ mod tests {
         // 2 * 4/3 pi - lens, lens = pi (4 + d)(2 - d)^2 / 12 for r = 1.
         let d = 1.5;
         let (mut f, p) = lattice(vec![[0.0, 0.0, 0.0], [0.0, 0.0, d]], 1.0);
-        f.contacts = vec![Contact {
-            a: 0,
-            b: 1,
-            gap: d - 2.0,
-            normal_force: 0.0,
-            adhesion: 0.0,
-        }];
+        f.contacts = vec![Contact { a: 0, b: 1, gap: d - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + d) * (2.0 - d).powi(2) / 12.0;
-        let total: f64 = profile(&f, &p, 1, 1.0, -1.0, 1.0 + d, 5)
-            .iter()
-            .map(|l| l.packing_density * (2.0 + d) / 5.0)
-            .sum();
+        let total: f64 =
+            profile(&f, &p, 1, 1.0, -1.0, 1.0 + d, 5).iter().map(|l| l.packing_density * (2.0 + d) / 5.0).sum();
         assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-9);
         // A tilted pair: the lens volume does not depend on orientation.
         let (mut g, q) = lattice(vec![[0.0, 0.0, 0.0], [0.9, 0.6, 0.87]], 1.0);
         let dist = (0.81f64 + 0.36 + 0.87 * 0.87).sqrt();
-        g.contacts = vec![Contact {
-            a: 0,
-            b: 1,
-            gap: dist - 2.0,
-            normal_force: 0.0,
-            adhesion: 0.0,
-        }];
+        g.contacts = vec![Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
-        let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3)
-            .iter()
-            .map(|l| l.packing_density * 2.87 / 3.0)
-            .sum();
+        let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3).iter().map(|l| l.packing_density * 2.87 / 3.0).sum();
         assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-8);
     }
 }

@@ -24,12 +24,7 @@ pub struct Report {
 
 /// The height range of the profile: from the floor to the top of the highest particle [m].
 pub fn default_range(frame: &Frame, particles: &Particles) -> (f64, f64) {
-    let top = frame
-        .position
-        .iter()
-        .zip(&particles.radius)
-        .map(|(p, r)| p[2] + r)
-        .fold(0.0, f64::max);
+    let top = frame.position.iter().zip(&particles.radius).map(|(p, r)| p[2] + r).fold(0.0, f64::max);
     (0.0, top)
 }
 
@@ -59,11 +54,7 @@ pub fn report(
         area_m2: area,
         kinetic_energy_j: frame.kinetic_energy(particles),
         max_speed_m_per_s: frame.max_speed(),
-        levels: if z1 > z0 {
-            profile(frame, particles, materials, area, z0, z1, opts.levels)
-        } else {
-            Vec::new()
-        },
+        levels: if z1 > z0 { profile(frame, particles, materials, area, z0, z1, opts.levels) } else { Vec::new() },
         mean_coordination: structure.mean_coordination,
         clusters: structure.clusters,
         structure,

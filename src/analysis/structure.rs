@@ -93,11 +93,7 @@ pub fn analyse(frame: &Frame, particles: &Particles) -> Structure {
         contacts: touching.len(),
         near_contacts: frame.contacts.len() - touching.len(),
         mean_coordination: if n > 0 { ends as f64 / n as f64 } else { 0.0 },
-        mean_coordination_without_rattlers: if n > rattlers {
-            ends as f64 / (n - rattlers) as f64
-        } else {
-            0.0
-        },
+        mean_coordination_without_rattlers: if n > rattlers { ends as f64 / (n - rattlers) as f64 } else { 0.0 },
         rattlers,
         coordination_histogram,
         normal_force_n: Summary::of(touching.iter().map(|c| c.normal_force).collect()),
@@ -115,23 +111,13 @@ mod tests {
 
     #[test]
     fn chain_and_pair_make_two_clusters_and_a_rattler() {
-        let c = |a, b, gap| Contact {
-            a,
-            b,
-            gap,
-            normal_force: 1.0,
-            adhesion: 2.0,
-        };
+        let c = |a, b, gap| Contact { a, b, gap, normal_force: 1.0, adhesion: 2.0 };
         let frame = Frame {
             position: vec![[0.0; 3]; 6],
             contacts: vec![c(0, 1, -1.0), c(1, 2, -1.0), c(3, 4, -1.0), c(4, 5, 1.0)],
             ..Default::default()
         };
-        let p = Particles {
-            radius: vec![1.0; 6],
-            material: vec![0; 6],
-            mass: vec![1.0; 6],
-        };
+        let p = Particles { radius: vec![1.0; 6], material: vec![0; 6], mass: vec![1.0; 6] };
         let s = analyse(&frame, &p);
         assert_eq!((s.contacts, s.near_contacts, s.rattlers), (3, 1, 1));
         assert_eq!((s.clusters, s.largest_cluster), (3, 3));

@@ -18,12 +18,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', required = true)]
     pair: Vec<String>,
     /// The two radii [um]: R1,R2.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        required = true,
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_delimiter = ',', required = true, allow_negative_numbers = true)]
     radii: Vec<f64>,
     /// Surface gaps [nm]; negative is an overlap.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true,
@@ -43,26 +38,16 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let material = |s: &str| {
         scene.material_index(s).with_context(|| {
             let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
-            format!(
-                "--pair: unknown material '{s}'; the scene has {} (or 1..{})",
-                names.join(", "),
-                names.len()
-            )
+            format!("--pair: unknown material '{s}'; the scene has {} (or 1..{})", names.join(", "), names.len())
         })
     };
     if args.pair.len() != 2 || args.radii.len() != 2 {
-        bail!(
-            "--pair and --radii take two values each, as --pair clinker,limestone --radii 0.8,2.5"
-        );
+        bail!("--pair and --radii take two values each, as --pair clinker,limestone --radii 0.8,2.5");
     }
     let (mi, mj) = (material(&args.pair[0])?, material(&args.pair[1])?);
     let (r1, r2) = (args.radii[0] * UM, args.radii[1] * UM);
     if !(r1 > 0.0 && r2 > 0.0 && r1.is_finite() && r2.is_finite()) {
-        bail!(
-            "--radii: both radii must be > 0 um, got {},{}",
-            args.radii[0],
-            args.radii[1]
-        );
+        bail!("--radii: both radii must be > 0 um, got {},{}", args.radii[0], args.radii[1]);
     }
     let pair = model.pair(mi, mj);
     let inter = model.contact(mi, mj, r1, r2)?;
@@ -76,12 +61,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         .iter()
         .map(|&d_nm| {
             let d = d_nm * NM;
-            (
-                d,
-                finite(vdw.attraction(d)),
-                edl.force(d),
-                inter.adhesion.map_or(0.0, |l| l.adhesion(d)),
-            )
+            (d, finite(vdw.attraction(d)), edl.force(d), inter.adhesion.map_or(0.0, |l| l.adhesion(d)))
         })
         .collect();
     let names = [&model.materials[mi].name, &model.materials[mj].name];
@@ -102,33 +82,19 @@ pub fn main(args: Args) -> Result<ExitCode> {
     } else if args.csv {
         println!("d_m,f_vdw_n,f_edl_n,f_adh_n");
         for (d, fv, fe, fa) in &rows {
-            println!(
-                "{d:e},{},{fe:e},{fa:e}",
-                fv.map_or("nan".into(), |v| format!("{v:e}"))
-            );
+            println!("{d:e},{},{fe:e},{fa:e}", fv.map_or("nan".into(), |v| format!("{v:e}")));
         }
     } else {
         println!("pair            {} - {}", names[0], names[1]);
-        println!(
-            "radii           {:.4} um, {:.4} um (contact radii R/10 for surface forces, Eq 11)",
-            r1 / UM,
-            r2 / UM
-        );
+        println!("radii           {:.4} um, {:.4} um (contact radii R/10 for surface forces, Eq 11)", r1 / UM, r2 / UM);
         println!("Hamaker A       {:.4e} J (Eq 3)", pair.hamaker);
-        println!(
-            "Debye kappa     {:.4e} 1/m (Debye length {:.4} nm)",
-            pair.kappa,
-            1e9 / pair.kappa
-        );
+        println!("Debye kappa     {:.4e} 1/m (Debye length {:.4} nm)", pair.kappa, 1e9 / pair.kappa);
         println!("stiffness k     {:.4e} N/m", inter.contact.stiffness);
         println!("damping gamma   {:.4e} kg/s", inter.contact.damping);
         println!("m_eff           {:.4e} kg", inter.effective_mass);
         println!("collision t_c   {:.4e} s (Eq 24)", tc);
         if let Some((gap, k, tw)) = inter.well() {
-            println!(
-                "well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s",
-                gap / NM
-            );
+            println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
         }
         println!(
             "dt stable       {:.4e} s (shortest time scale / c, c = {})",
@@ -136,26 +102,16 @@ pub fn main(args: Args) -> Result<ExitCode> {
             model.safety_factor
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
-        println!(
-            "F_adh in contact {:.4e} N",
-            inter.adhesion.map_or(0.0, |l| l.in_contact())
-        );
+        println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));
         println!();
-        println!(
-            "{:>12} {:>14} {:>14} {:>14}",
-            "d [nm]", "F_vdW [N]", "F_EDL [N]", "F_adh [N]"
-        );
+        println!("{:>12} {:>14} {:>14} {:>14}", "d [nm]", "F_vdW [N]", "F_EDL [N]", "F_adh [N]");
         for (d, fv, fe, fa) in &rows {
             let fv = fv.map_or("undefined".into(), |v| format!("{v:.5e}"));
             println!("{:>12.4} {fv:>14} {fe:>14.5e} {fa:>14.5e}", d / NM);
         }
         println!();
-        println!(
-            "F_vdW attraction and F_EDL repulsion positive: the bare laws (Eq 6, 8 with Eq 9-11);"
-        );
-        println!(
-            "F_adh: the force applied (held at its d = 0 value in overlap, shifted to zero at the cutoff)."
-        );
+        println!("F_vdW attraction and F_EDL repulsion positive: the bare laws (Eq 6, 8 with Eq 9-11);");
+        println!("F_adh: the force applied (held at its d = 0 value in overlap, shifted to zero at the cutoff).");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -18,10 +18,8 @@ pub struct Args {
 pub fn main(args: Args) -> Result<ExitCode> {
     let rec = reader::read(&args.recording, |_, _| ControlFlow::Continue(()))?;
     let meta = |k: &str| rec.metadata.get(k).cloned().unwrap_or_else(|| "?".into());
-    let end = rec
-        .end()
-        .map(|e| format!("{}: {}", e.2, e.3))
-        .unwrap_or_else(|| "no end event (the run was killed)".into());
+    let end =
+        rec.end().map(|e| format!("{}: {}", e.2, e.3)).unwrap_or_else(|| "no end event (the run was killed)".into());
     let scene_file = rec.scene().map(|s| s.0.to_string()).unwrap_or_default();
     if args.json {
         let out = json!({
@@ -43,15 +41,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!("recording   {}", args.recording.display());
-        println!(
-            "scene       {} (attached as {scene_file})",
-            meta("scene_name")
-        );
-        println!(
-            "cemdem      {} (commit {})",
-            meta("cemdem_version"),
-            meta("git_commit")
-        );
+        println!("scene       {} (attached as {scene_file})", meta("scene_name"));
+        println!("cemdem      {} (commit {})", meta("cemdem_version"), meta("git_commit"));
         println!("seed        {}", meta("seed"));
         println!("particles   {}", rec.particles.len());
         println!("materials   {}", rec.material_names.join(", "));

@@ -48,15 +48,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let pick = match (args.time, args.frame.as_str()) {
         (Some(t), _) => Pick::Time(t),
         (None, "last") => Pick::Last,
-        (None, s) => Pick::Index(s.parse().map_err(|_| {
-            anyhow::anyhow!("--frame: expected a frame index or 'last', got '{s}'")
-        })?),
+        (None, s) => {
+            Pick::Index(s.parse().map_err(|_| anyhow::anyhow!("--frame: expected a frame index or 'last', got '{s}'"))?)
+        }
     };
-    let opts = Options {
-        levels: args.levels,
-        z_min: args.zmin.map(|z| z * 1e-6),
-        z_max: args.zmax.map(|z| z * 1e-6),
-    };
+    let opts = Options { levels: args.levels, z_min: args.zmin.map(|z| z * 1e-6), z_max: args.zmax.map(|z| z * 1e-6) };
     let mut reports: Vec<(PathBuf, Report)> = Vec::new();
     for path in &args.recordings {
         let mut chosen = None;
@@ -76,23 +72,10 @@ pub fn main(args: Args) -> Result<ExitCode> {
             }
         })?;
         let Some((index, frame)) = chosen else {
-            bail!(
-                "{}: no frame matches (it holds {} frames)",
-                path.display(),
-                rec.frames
-            );
+            bail!("{}: no frame matches (it holds {} frames)", path.display(), rec.frames);
         };
-        reports.push((
-            path.clone(),
-            report(
-                index,
-                &frame,
-                &rec.particles,
-                rec.material_names.len(),
-                rec.box_size,
-                &opts,
-            ),
-        ));
+        reports
+            .push((path.clone(), report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts)));
     }
     if args.json {
         let values: Vec<serde_json::Value> = reports
@@ -103,11 +86,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 v
             })
             .collect();
-        let out = if values.len() == 1 {
-            values[0].clone()
-        } else {
-            serde_json::Value::Array(values)
-        };
+        let out = if values.len() == 1 { values[0].clone() } else { serde_json::Value::Array(values) };
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else if args.csv {
         println!("recording,frame,sim_time_s,level,z_min_m,z_max_m,packing_density,particles");
@@ -143,10 +122,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 r.structure.rattlers,
                 r.structure.contacts
             );
-            println!(
-                "  clusters {} (largest {})",
-                r.clusters, r.structure.largest_cluster
-            );
+            println!("  clusters {} (largest {})", r.clusters, r.structure.largest_cluster);
             for (k, l) in r.levels.iter().enumerate() {
                 println!(
                     "  {:>2}  z {:>9.3} - {:>9.3} um  phi = {:.4}  ({} particles)",

@@ -80,12 +80,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()?;
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let dt = model.dt;
     let mut sim = pool.install(|| match &resume_from {
         Some((_, frame)) => Simulation::resume(&scene, model.clone(), &seeded, frame),
@@ -101,12 +97,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         Some(p) => p.clone(),
         None => default_recording_path(&scene.name),
     };
-    let header = run_header(
-        &scene,
-        &sim,
-        threads,
-        resume_from.as_ref().map(|r| r.0.as_path()),
-    );
+    let header = run_header(&scene, &sim, threads, resume_from.as_ref().map(|r| r.0.as_path()));
     let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header)?)];
     let mut live: Vec<Box<dyn Observer>> = Vec::new();
     let _web = start_live(&args, &header, &mut live)?;
@@ -116,10 +107,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         ProgressBar::hidden()
     } else {
         let bar = ProgressBar::new(end_step.saturating_sub(sim.step));
-        bar.set_style(
-            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} ETA {eta}")
-                .expect("valid template"),
-        );
+        bar.set_style(ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} ETA {eta}").expect("valid template"));
         bar
     };
     let mut on_progress = |p: &Progress| {
@@ -130,17 +118,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
             p.time, rate, p.contacts, p.kinetic_energy
         ));
     };
-    let outcome = pool.install(|| {
-        runner::run(
-            &mut sim,
-            &scene,
-            end_step,
-            &mut archive,
-            &mut live,
-            &STOP,
-            &mut on_progress,
-        )
-    });
+    let outcome =
+        pool.install(|| runner::run(&mut sim, &scene, end_step, &mut archive, &mut live, &STOP, &mut on_progress));
     bar.finish_and_clear();
     for o in archive.iter_mut().chain(live.iter_mut()) {
         o.finish()?;
@@ -154,11 +133,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         &particles,
         scene.materials.len(),
         scene.box_size,
-        &Options {
-            levels: scene.spec.output.levels,
-            z_min: None,
-            z_max: None,
-        },
+        &Options { levels: scene.spec.output.levels, z_min: None, z_max: None },
     );
     let pps = outcome.steps as f64 * particles.len() as f64 / outcome.wall_seconds.max(1e-12);
     let end = match &outcome.end {
@@ -191,30 +166,18 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!("run {end}: {}", scene.name);
-        println!(
-            "  steps            {} (to step {}), dt = {:.4e} s",
-            outcome.steps, sim.step, dt
-        );
+        println!("  steps            {} (to step {}), dt = {:.4e} s", outcome.steps, sim.step, dt);
         println!("  simulated time   {:.6e} s", sim.time);
-        println!(
-            "  wall time        {:.3} s on {threads} thread(s)",
-            outcome.wall_seconds
-        );
+        println!("  wall time        {:.3} s on {threads} thread(s)", outcome.wall_seconds);
         println!("  throughput       {:.3e} particle-steps/s", pps);
         println!("  particles        {}", particles.len());
         println!(
             "  contacts         {} (mean coordination {:.3}, {} rattlers)",
             r.structure.contacts, r.mean_coordination, r.structure.rattlers
         );
-        println!(
-            "  clusters         {} (largest {})",
-            r.clusters, r.structure.largest_cluster
-        );
+        println!("  clusters         {} (largest {})", r.clusters, r.structure.largest_cluster);
         println!("  kinetic energy   {:.4e} J", r.kinetic_energy_j);
-        println!(
-            "  largest overlap  {:.4} R_min",
-            outcome.largest_overlap_over_rmin
-        );
+        println!("  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin);
         println!("  recording        {}", out.display());
         println!("  packing density per height level:");
         for (k, l) in r.levels.iter().enumerate() {
@@ -251,11 +214,8 @@ fn default_recording_path(scene: &str) -> PathBuf {
 /// The scene, particles and last frame of a recording, the scene read from its attachment.
 fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)> {
     let (recording, frame) = reader::frame_at(rec, None)?;
-    let frame = frame
-        .with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
-    let (name, _) = recording
-        .scene()
-        .with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
+    let frame = frame.with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
+    let (name, _) = recording.scene().with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
     // The scene and its start files are re-created beside each other, so relative paths resolve.
     let dir = std::env::temp_dir().join(format!("cemdem-resume-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
@@ -269,21 +229,12 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
     let scene = Scene::load(&dir.join(name))?;
     let p = &recording.particles;
     let seeded = (0..p.len())
-        .map(|i| Seeded {
-            position: frame.position[i],
-            radius: p.radius[i],
-            material: p.material[i] as usize,
-        })
+        .map(|i| Seeded { position: frame.position[i], radius: p.radius[i], material: p.material[i] as usize })
         .collect();
     Ok((scene, seeded, frame))
 }
 
-fn run_header(
-    scene: &Scene,
-    sim: &Simulation,
-    threads: usize,
-    resumed: Option<&Path>,
-) -> RunHeader {
+fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&Path>) -> RunHeader {
     let m = &sim.model;
     let mut meta = BTreeMap::new();
     let mut put = |k: &str, v: String| {
@@ -299,13 +250,7 @@ fn run_header(
     put("dt_s", format!("{:e}", m.dt));
     put("dt_stable_s", format!("{:e}", m.dt_stable));
     put("safety_factor", m.safety_factor.to_string());
-    put(
-        "critical_pair",
-        format!(
-            "{} (t_c = {:e} s)",
-            m.critical.description, m.critical.collision_time
-        ),
-    );
+    put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));
     put("gravity_m_per_s2", m.gravity.to_string());
@@ -314,16 +259,10 @@ fn run_header(
     put("van_der_waals", m.terms.van_der_waals.to_string());
     put("double_layer", m.terms.double_layer.to_string());
     put("box_size_m", format!("{:?}", scene.box_size));
-    put(
-        "periodic_sides",
-        scene.spec.domain.periodic_sides.to_string(),
-    );
+    put("periodic_sides", scene.spec.domain.periodic_sides.to_string());
     put("skin_m", format!("{:e}", scene.skin));
     put("fluid", format!("{:?}", m.fluid));
-    put(
-        "debye_parameter_per_m",
-        format!("{:e}", m.fluid.debye_parameter()),
-    );
+    put("debye_parameter_per_m", format!("{:e}", m.fluid.debye_parameter()));
     if let Some(r) = resumed {
         put("resumed_from", r.display().to_string());
     }
@@ -331,33 +270,20 @@ fn run_header(
         put(&format!("material.{}", i + 1), format!("{mat:?}"));
         for (j, other) in m.materials.iter().enumerate().skip(i) {
             let p = m.pair(i, j);
-            put(
-                &format!("pair.{}-{}.hamaker_j", mat.name, other.name),
-                format!("{:e}", p.hamaker),
-            );
-            put(
-                &format!("pair.{}-{}.cutoff_m", mat.name, other.name),
-                format!("{:e}", m.cutoff(i, j)),
-            );
+            put(&format!("pair.{}-{}.hamaker_j", mat.name, other.name), format!("{:e}", p.hamaker));
+            put(&format!("pair.{}-{}.cutoff_m", mat.name, other.name), format!("{:e}", m.cutoff(i, j)));
         }
     }
     let mut attachments = Vec::new();
     if let (Population::Placed(_), Some(start)) = (&scene.population, &scene.spec.start) {
-        let csv = scene
-            .path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&start.csv);
+        let csv = scene.path.parent().unwrap_or(Path::new(".")).join(&start.csv);
         if let Ok(data) = std::fs::read(&csv) {
             attachments.push((start.csv.clone(), data));
         }
     }
     RunHeader {
         scene_name: scene.name.clone(),
-        scene_file: scene
-            .path
-            .file_name()
-            .map_or("scene.toml".into(), |n| n.to_string_lossy().into_owned()),
+        scene_file: scene.path.file_name().map_or("scene.toml".into(), |n| n.to_string_lossy().into_owned()),
         scene_source: scene.source.clone(),
         attachments,
         metadata: meta,
@@ -382,10 +308,7 @@ fn start_live(
         sinks.push(Sink::Connect(url.clone()));
     }
     if let Some(port) = serve {
-        sinks.push(Sink::Serve {
-            bind: args.bind.clone(),
-            port,
-        });
+        sinks.push(Sink::Serve { bind: args.bind.clone(), port });
     }
     if let Some(p) = &args.rrd {
         sinks.push(Sink::Rrd(p.clone()));
@@ -399,11 +322,7 @@ fn start_live(
     let rec = rerun_stream::open(&sink)?;
     live.push(Box::new(RerunStream::start(rec, header)?));
     if let Sink::Serve { bind, port } = &sink {
-        let host = if bind == "0.0.0.0" {
-            "HOST".to_string()
-        } else {
-            bind.clone()
-        };
+        let host = if bind == "0.0.0.0" { "HOST".to_string() } else { bind.clone() };
         eprintln!("Rerun gRPC server: rerun --connect rerun+http://{host}:{port}/proxy");
         if let Some(web_port) = args.web {
             let grpc = format!("rerun+http://{host}:{port}/proxy");

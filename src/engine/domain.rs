@@ -24,15 +24,7 @@ impl Domain {
     /// Maps a position back into the box across periodic sides.
     #[inline(always)]
     pub fn wrap(&self, p: DVec3) -> DVec3 {
-        if self.periodic_sides {
-            DVec3::new(
-                p.x.rem_euclid(self.size.x),
-                p.y.rem_euclid(self.size.y),
-                p.z,
-            )
-        } else {
-            p
-        }
+        if self.periodic_sides { DVec3::new(p.x.rem_euclid(self.size.x), p.y.rem_euclid(self.size.y), p.z) } else { p }
     }
 
     /// Wall force on a sphere at `p` with velocity `v`, radius `r`, wall stiffness `k` and damping `g` [N].

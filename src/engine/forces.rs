@@ -37,52 +37,23 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
 }
 
 /// Evaluates every force into `state.force`, using `pair_slots` as scratch.
-pub fn evaluate(
-    state: &mut State,
-    list: &NeighbourList,
-    domain: &Domain,
-    pair_slots: &mut Vec<DVec3>,
-) {
+pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
     pair_slots.resize(list.len(), DVec3::ZERO);
     {
         let st: &State = state;
-        pair_slots
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(k, slot)| {
-                *slot = pair_force(st, list, domain, k);
-            });
+        pair_slots.par_iter_mut().enumerate().with_min_len(2048).for_each(|(k, slot)| {
+            *slot = pair_force(st, list, domain, k);
+        });
     }
     let slots: &[DVec3] = pair_slots;
-    let State {
-        position,
-        velocity,
-        force,
-        radius,
-        drag,
-        body_force,
-        wall_stiffness,
-        wall_damping,
-        ..
-    } = state;
-    force
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(2048)
-        .for_each(|(i, f)| {
-            let mut total = DVec3::new(0.0, 0.0, body_force[i]) - drag[i] * velocity[i];
-            total += domain.wall_force(
-                position[i],
-                velocity[i],
-                radius[i],
-                wall_stiffness[i],
-                wall_damping[i],
-            );
-            for &e in &list.incident[list.start[i] as usize..list.start[i + 1] as usize] {
-                let s = slots[(e >> 1) as usize];
-                if e & 1 == 0 { total += s } else { total -= s }
-            }
-            *f = total;
-        });
+    let State { position, velocity, force, radius, drag, body_force, wall_stiffness, wall_damping, .. } = state;
+    force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
+        let mut total = DVec3::new(0.0, 0.0, body_force[i]) - drag[i] * velocity[i];
+        total += domain.wall_force(position[i], velocity[i], radius[i], wall_stiffness[i], wall_damping[i]);
+        for &e in &list.incident[list.start[i] as usize..list.start[i + 1] as usize] {
+            let s = slots[(e >> 1) as usize];
+            if e & 1 == 0 { total += s } else { total -= s }
+        }
+        *f = total;
+    });
 }

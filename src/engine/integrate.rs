@@ -7,13 +7,7 @@ use rayon::prelude::*;
 
 /// First half kick and drift: v += f/m dt/2, x += v dt.
 pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64) {
-    let State {
-        position,
-        velocity,
-        force,
-        inv_mass,
-        ..
-    } = state;
+    let State { position, velocity, force, inv_mass, .. } = state;
     position
         .par_iter_mut()
         .zip(velocity.par_iter_mut())
@@ -27,17 +21,10 @@ pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64) {
 
 /// Second half kick: v += f/m dt/2.
 pub fn kick(state: &mut State, dt: f64) {
-    let State {
-        velocity,
-        force,
-        inv_mass,
-        ..
-    } = state;
-    velocity
-        .par_iter_mut()
-        .zip(force.par_iter().zip(inv_mass.par_iter()))
-        .with_min_len(2048)
-        .for_each(|(v, (f, im))| {
+    let State { velocity, force, inv_mass, .. } = state;
+    velocity.par_iter_mut().zip(force.par_iter().zip(inv_mass.par_iter())).with_min_len(2048).for_each(
+        |(v, (f, im))| {
             *v += *f * (0.5 * dt * im);
-        });
+        },
+    );
 }

@@ -49,12 +49,7 @@ impl Simulation {
             time: 0.0,
         };
         sim.refresh();
-        forces::evaluate(
-            &mut sim.state,
-            &sim.neighbours,
-            &sim.domain,
-            &mut sim.pair_slots,
-        );
+        forces::evaluate(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
         Ok(sim)
     }
 
@@ -82,8 +77,7 @@ impl Simulation {
     /// Rebuilds the neighbour list and memory order now. Runs do this after every recorded
     /// frame, so that a run resumed from a frame repeats the original bit for bit.
     pub fn refresh(&mut self) {
-        self.neighbours
-            .rebuild(&mut self.state, &self.model, &self.domain);
+        self.neighbours.rebuild(&mut self.state, &self.model, &self.domain);
     }
 
     /// Advances one time step.
@@ -93,12 +87,7 @@ impl Simulation {
         if self.neighbours.is_stale(&self.state) {
             self.refresh();
         }
-        forces::evaluate(
-            &mut self.state,
-            &self.neighbours,
-            &self.domain,
-            &mut self.pair_slots,
-        );
+        forces::evaluate(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
         integrate::kick(&mut self.state, dt);
         self.step += 1;
         self.time = self.step as f64 * dt;
@@ -106,11 +95,7 @@ impl Simulation {
 
     pub fn particles(&self) -> Particles {
         let n = self.state.len();
-        let mut p = Particles {
-            radius: vec![0.0; n],
-            material: vec![0; n],
-            mass: vec![0.0; n],
-        };
+        let mut p = Particles { radius: vec![0.0; n], material: vec![0; n], mass: vec![0.0; n] };
         for i in 0..n {
             let id = self.state.id[i] as usize;
             p.radius[id] = self.state.radius[i];
@@ -135,21 +120,12 @@ impl Simulation {
             }
             let (normal_force, adhesion) = if gap < 0.0 {
                 let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
-                (
-                    p.stiffness * -gap + p.damping * approach,
-                    p.adhesion_in_contact,
-                )
+                (p.stiffness * -gap + p.damping * approach, p.adhesion_in_contact)
             } else {
                 (0.0, list.laws[k].map_or(0.0, |l| l.adhesion(gap)))
             };
             let (ia, ib) = (st.id[a], st.id[b]);
-            out.push(Contact {
-                a: ia.min(ib),
-                b: ia.max(ib),
-                gap,
-                normal_force,
-                adhesion,
-            });
+            out.push(Contact { a: ia.min(ib), b: ia.max(ib), gap, normal_force, adhesion });
         }
         out.sort_unstable_by_key(|c| (c.a, c.b));
         out

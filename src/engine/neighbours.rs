@@ -43,10 +43,7 @@ pub struct NeighbourList {
 
 impl NeighbourList {
     pub fn new(skin: f64) -> Self {
-        NeighbourList {
-            skin,
-            ..Default::default()
-        }
+        NeighbourList { skin, ..Default::default() }
     }
 
     /// Whether some particle has moved more than half the skin since the last build.
@@ -72,11 +69,7 @@ impl NeighbourList {
             ((domain.size.y / reach).floor() as i64).max(1),
             ((z_top / reach).floor() as i64 + 1).max(1),
         ];
-        let cell_size = DVec3::new(
-            domain.size.x / dims[0] as f64,
-            domain.size.y / dims[1] as f64,
-            reach,
-        );
+        let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, reach);
         let cell_of = |p: DVec3| -> [i64; 3] {
             let c = p / cell_size;
             [
@@ -87,9 +80,7 @@ impl NeighbourList {
         };
         let linear = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
         let mut order: Vec<u32> = (0..n as u32).collect();
-        let keys: Vec<(usize, u32)> = (0..n)
-            .map(|i| (linear(cell_of(state.position[i])), state.id[i]))
-            .collect();
+        let keys: Vec<(usize, u32)> = (0..n).map(|i| (linear(cell_of(state.position[i])), state.id[i])).collect();
         order.sort_unstable_by_key(|&i| keys[i as usize]);
         state.permute(&order);
 
@@ -129,11 +120,8 @@ impl NeighbourList {
                                 if b <= a {
                                     continue;
                                 }
-                                let cutoff =
-                                    model.cutoff(st.material[a] as usize, st.material[b] as usize);
-                                let gap = domain.separation(pa, st.position[b]).length()
-                                    - st.radius[a]
-                                    - st.radius[b];
+                                let cutoff = model.cutoff(st.material[a] as usize, st.material[b] as usize);
+                                let gap = domain.separation(pa, st.position[b]).length() - st.radius[a] - st.radius[b];
                                 if gap < cutoff + skin {
                                     found.push(b as u32);
                                 }
@@ -163,9 +151,9 @@ impl NeighbourList {
             .map(|(&a, &b)| {
                 let (a, b) = (a as usize, b as usize);
                 let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
-                let inter = model.contact(ma, mb, st.radius[a], st.radius[b]).expect(
-                    "every pair of the scene was given a stiffness when the model was built",
-                );
+                let inter = model
+                    .contact(ma, mb, st.radius[a], st.radius[b])
+                    .expect("every pair of the scene was given a stiffness when the model was built");
                 let params = PairParams {
                     radius_sum: st.radius[a] + st.radius[b],
                     cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),

@@ -30,10 +30,7 @@ pub struct State {
 
 impl State {
     /// Particles at rest at their seeded positions.
-    pub fn new(
-        model: &Model,
-        particles: &[Seeded],
-    ) -> Result<State, crate::physics::pair::NoStiffness> {
+    pub fn new(model: &Model, particles: &[Seeded]) -> Result<State, crate::physics::pair::NoStiffness> {
         let mut s = State::default();
         for (id, p) in particles.iter().enumerate() {
             let wall = model.wall_contact(p.material, p.radius)?;
@@ -84,19 +81,11 @@ impl State {
 
     /// Kinetic energy sum m v^2 / 2 [J].
     pub fn kinetic_energy(&self) -> f64 {
-        self.velocity
-            .iter()
-            .zip(&self.inv_mass)
-            .map(|(v, im)| 0.5 * v.length_squared() / im)
-            .sum()
+        self.velocity.iter().zip(&self.inv_mass).map(|(v, im)| 0.5 * v.length_squared() / im).sum()
     }
 
     /// Largest speed [m/s].
     pub fn max_speed(&self) -> f64 {
-        self.velocity
-            .iter()
-            .map(|v| v.length_squared())
-            .fold(0.0, f64::max)
-            .sqrt()
+        self.velocity.iter().map(|v| v.length_squared()).fold(0.0, f64::max).sqrt()
     }
 }

@@ -22,22 +22,14 @@ pub struct SpringDashpot {
 impl SpringDashpot {
     /// Normal force [N] at `overlap` [m] and approach speed `overlap_rate` [m/s].
     pub fn normal_force(&self, overlap: f64, overlap_rate: f64) -> f64 {
-        if overlap > 0.0 {
-            self.stiffness * overlap + self.damping * overlap_rate
-        } else {
-            0.0
-        }
+        if overlap > 0.0 { self.stiffness * overlap + self.damping * overlap_rate } else { 0.0 }
     }
 
     /// Collision time t_c (Eq 24) for effective mass `m_eff` [kg]: the half period of the
     /// damped oscillator, pi / sqrt(k/m - (gamma / 2m)^2) [s]. Infinite when overdamped.
     pub fn collision_time(&self, m_eff: f64) -> f64 {
         let w2 = self.stiffness / m_eff - (self.damping / (2.0 * m_eff)).powi(2);
-        if w2 > 0.0 {
-            PI / w2.sqrt()
-        } else {
-            f64::INFINITY
-        }
+        if w2 > 0.0 { PI / w2.sqrt() } else { f64::INFINITY }
     }
 
     /// Coefficient of restitution e = exp(-gamma t_c / (2 m_eff)) [-].
@@ -49,11 +41,7 @@ impl SpringDashpot {
 /// The elastic part k delta^2 / 2 as a gap law, for energy bookkeeping and its own tests.
 impl GapLaw for SpringDashpot {
     fn energy(&self, gap: f64) -> f64 {
-        if gap < 0.0 {
-            0.5 * self.stiffness * gap * gap
-        } else {
-            0.0
-        }
+        if gap < 0.0 { 0.5 * self.stiffness * gap * gap } else { 0.0 }
     }
 
     fn force(&self, gap: f64) -> f64 {
@@ -76,11 +64,7 @@ pub fn stiffness_for_quarter_radius_overlap(adhesion_at_contact: f64, r_min: f64
 
 /// Effective mass m1 m2 / (m1 + m2) [kg] (Eq 15); a wall is infinitely heavy.
 pub fn effective_mass(m1: f64, m2: f64) -> f64 {
-    if m2.is_infinite() {
-        m1
-    } else {
-        m1 * m2 / (m1 + m2)
-    }
+    if m2.is_infinite() { m1 } else { m1 * m2 / (m1 + m2) }
 }
 
 /// Analytic overlap of Eq 23 under a constant adhesive force, from delta(0) = 0 with approach
@@ -90,8 +74,7 @@ pub fn overlap_history(contact: &SpringDashpot, m_eff: f64, adhesion: f64, v0: f
     let w = (contact.stiffness / m_eff - eta * eta).sqrt();
     let delta_eq = adhesion / contact.stiffness;
     let decay = (-eta * t).exp();
-    delta_eq * (1.0 - decay * ((w * t).cos() + eta / w * (w * t).sin()))
-        + v0 / w * decay * (w * t).sin()
+    delta_eq * (1.0 - decay * ((w * t).cos() + eta / w * (w * t).sin())) + v0 / w * decay * (w * t).sin()
 }
 
 #[cfg(test)]
@@ -101,15 +84,8 @@ mod tests {
 
     #[test]
     fn mercurydpm_check_values() {
-        let c = SpringDashpot {
-            stiffness: 2e5,
-            damping: 25.0,
-        };
-        assert_relative_eq!(
-            c.collision_time(0.5),
-            0.004971179385062563,
-            max_relative = 1e-14
-        );
+        let c = SpringDashpot { stiffness: 2e5, damping: 25.0 };
+        assert_relative_eq!(c.collision_time(0.5), 0.004971179385062563, max_relative = 1e-14);
         assert_relative_eq!(c.restitution(0.5), 0.883132984295725, max_relative = 1e-14);
     }
 
@@ -117,10 +93,7 @@ mod tests {
     fn damping_reproduces_restitution() {
         for e in [0.01, 0.3, 0.9] {
             let (m, k) = (3.5e-15, 0.08);
-            let c = SpringDashpot {
-                stiffness: k,
-                damping: damping_for_restitution(e, m, k),
-            };
+            let c = SpringDashpot { stiffness: k, damping: damping_for_restitution(e, m, k) };
             assert_relative_eq!(c.restitution(m), e, max_relative = 1e-12);
         }
         let g = damping_for_restitution(0.01, 1.0, 1.0);
@@ -130,31 +103,18 @@ mod tests {
     #[test]
     fn worked_example_of_eq_23_is_underdamped_and_starts_at_zero() {
         // The paper's example after Eq 23, with its masses as stated (PHYSICS.md item 14).
-        let c = SpringDashpot {
-            stiffness: 6.57e-6,
-            damping: 3.11e-12,
-        };
+        let c = SpringDashpot { stiffness: 6.57e-6, damping: 3.11e-12 };
         let m_eff = effective_mass(2.288e-18, 2.288e-18);
-        assert!(
-            c.stiffness / m_eff > (c.damping / (2.0 * m_eff)).powi(2),
-            "Eq 21"
-        );
+        assert!(c.stiffness / m_eff > (c.damping / (2.0 * m_eff)).powi(2), "Eq 21");
         assert_eq!(overlap_history(&c, m_eff, 0.0, 1e-7, 0.0), 0.0);
         let long = 200.0 * c.collision_time(m_eff);
         let f = 1e-12;
-        assert_relative_eq!(
-            overlap_history(&c, m_eff, f, 1e-7, long),
-            f / c.stiffness,
-            max_relative = 1e-6
-        );
+        assert_relative_eq!(overlap_history(&c, m_eff, f, 1e-7, long), f / c.stiffness, max_relative = 1e-6);
     }
 
     #[test]
     fn elastic_force_is_minus_energy_gradient() {
-        let c = SpringDashpot {
-            stiffness: 0.08,
-            damping: 0.0,
-        };
+        let c = SpringDashpot { stiffness: 0.08, damping: 0.0 };
         let gaps: Vec<f64> = (1..50).map(|i| -1e-9 * i as f64 * 4.0).collect();
         crate::physics::testing::assert_force_is_minus_energy_gradient(&c, &gaps, "spring");
     }

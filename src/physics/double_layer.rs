@@ -26,10 +26,7 @@ impl DoubleLayer {
     /// parameter `kappa` [1/m] and surface potentials `psi1`, `psi2` [V].
     pub fn new(r1: f64, r2: f64, eps: f64, kappa: f64, psi1: f64, psi2: f64) -> Self {
         let a = r1 * r2 / (r1 + r2);
-        DoubleLayer {
-            energy_scale: 4.0 * std::f64::consts::PI * a * eps * VACUUM_PERMITTIVITY * psi1 * psi2,
-            kappa,
-        }
+        DoubleLayer { energy_scale: 4.0 * std::f64::consts::PI * a * eps * VACUUM_PERMITTIVITY * psi1 * psi2, kappa }
     }
 }
 

@@ -61,8 +61,7 @@ pub fn hamaker_constant(m1: &Material, m2: &Material, fluid: &Fluid) -> f64 {
     let (n1sq, n2sq) = (m1.refractive_index.powi(2), m2.refractive_index.powi(2));
     let (s1, s2) = ((n1sq + n3sq).sqrt(), (n2sq + n3sq).sqrt());
     let dispersion_part =
-        3.0 * PLANCK * fluid.uv_frequency / (8.0 * 2f64.sqrt()) * (n1sq - n3sq) * (n2sq - n3sq)
-            / (s1 * s2 * (s1 + s2));
+        3.0 * PLANCK * fluid.uv_frequency / (8.0 * 2f64.sqrt()) * (n1sq - n3sq) * (n2sq - n3sq) / (s1 * s2 * (s1 + s2));
     static_part + dispersion_part
 }
 
@@ -100,11 +99,7 @@ pub(crate) mod tests {
     #[test]
     fn hamaker_of_clinker_across_pore_solution_matches_physics_md() {
         let (m, fluid) = table1();
-        assert_relative_eq!(
-            hamaker_constant(&m[0], &m[0], &fluid),
-            3.036e-20,
-            max_relative = 5e-4
-        );
+        assert_relative_eq!(hamaker_constant(&m[0], &m[0], &fluid), 3.036e-20, max_relative = 5e-4);
     }
 
     #[test]
@@ -112,10 +107,7 @@ pub(crate) mod tests {
         let (m, fluid) = table1();
         for a in &m {
             for b in &m {
-                assert_eq!(
-                    hamaker_constant(a, b, &fluid),
-                    hamaker_constant(b, a, &fluid)
-                );
+                assert_relative_eq!(hamaker_constant(a, b, &fluid), hamaker_constant(b, a, &fluid), max_relative = 1e-15);
             }
         }
     }

@@ -45,8 +45,6 @@ pub(crate) mod testing {
     /// Gaps from 0.05 nm to 100 nm, log-spaced.
     pub fn gaps_nm_0_05_to_100() -> Vec<f64> {
         let n = 60;
-        (0..=n)
-            .map(|i| 0.05e-9 * (100.0f64 / 0.05).powf(i as f64 / n as f64))
-            .collect()
+        (0..=n).map(|i| 0.05e-9 * (100.0f64 / 0.05).powf(i as f64 / n as f64)).collect()
     }
 }

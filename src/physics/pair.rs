@@ -3,9 +3,7 @@
 //! and the contact's stiffness and damping rules (Eq 26, 27).
 
 use super::adhesion::SurfaceForces;
-use super::contact::{
-    SpringDashpot, damping_for_restitution, stiffness_for_quarter_radius_overlap,
-};
+use super::contact::{SpringDashpot, damping_for_restitution, stiffness_for_quarter_radius_overlap};
 use super::double_layer::DoubleLayer;
 use super::material::{Fluid, Material, hamaker_constant};
 use super::van_der_waals::VanDerWaals;
@@ -21,14 +19,8 @@ pub struct SurfaceTerms {
 }
 
 impl SurfaceTerms {
-    pub const ALL: SurfaceTerms = SurfaceTerms {
-        van_der_waals: true,
-        double_layer: true,
-    };
-    pub const NONE: SurfaceTerms = SurfaceTerms {
-        van_der_waals: false,
-        double_layer: false,
-    };
+    pub const ALL: SurfaceTerms = SurfaceTerms { van_der_waals: true, double_layer: true };
+    pub const NONE: SurfaceTerms = SurfaceTerms { van_der_waals: false, double_layer: false };
 
     pub fn any(&self) -> bool {
         self.van_der_waals || self.double_layer
@@ -62,21 +54,9 @@ impl MaterialPair {
     pub fn surface_forces(&self, r1: f64, r2: f64, terms: SurfaceTerms) -> SurfaceForces {
         let (rc1, rc2) = (r1 * CONTACT_RADIUS_FRACTION, r2 * CONTACT_RADIUS_FRACTION);
         SurfaceForces {
-            van_der_waals: terms.van_der_waals.then_some(VanDerWaals {
-                hamaker: self.hamaker,
-                r1: rc1,
-                r2: rc2,
-            }),
+            van_der_waals: terms.van_der_waals.then_some(VanDerWaals { hamaker: self.hamaker, r1: rc1, r2: rc2 }),
             double_layer: terms.double_layer.then(|| DoubleLayer {
-                energy_scale: DoubleLayer::new(
-                    rc1,
-                    rc2,
-                    self.fluid_permittivity,
-                    self.kappa,
-                    1.0,
-                    1.0,
-                )
-                .energy_scale
+                energy_scale: DoubleLayer::new(rc1, rc2, self.fluid_permittivity, self.kappa, 1.0, 1.0).energy_scale
                     * self.potential_product,
                 kappa: self.kappa,
             }),
@@ -125,33 +105,16 @@ pub struct NoStiffness {
 
 impl ContactRules {
     /// The spring-dashpot between particles of radii `r1`, `r2` [m] and effective mass `m_eff` [kg].
-    pub fn contact(
-        &self,
-        pair: &MaterialPair,
-        r1: f64,
-        r2: f64,
-        m_eff: f64,
-    ) -> Result<SpringDashpot, NoStiffness> {
+    pub fn contact(&self, pair: &MaterialPair, r1: f64, r2: f64, m_eff: f64) -> Result<SpringDashpot, NoStiffness> {
         let stiffness = match self.stiffness {
             StiffnessRule::Constant(k) => k,
             StiffnessRule::QuarterRadiusOverlap => {
                 let r_min = r1.min(r2);
                 let full = pair.surface_forces(r1, r2, SurfaceTerms::ALL).adhesion(0.0);
-                let vdw = pair.surface_forces(
-                    r1,
-                    r2,
-                    SurfaceTerms {
-                        van_der_waals: true,
-                        double_layer: false,
-                    },
-                );
+                let vdw = pair.surface_forces(r1, r2, SurfaceTerms { van_der_waals: true, double_layer: false });
                 let at_contact = if full > 0.0 { full } else { vdw.adhesion(0.0) };
                 if at_contact <= 0.0 {
-                    return Err(NoStiffness {
-                        r1,
-                        r2,
-                        hamaker: pair.hamaker,
-                    });
+                    return Err(NoStiffness { r1, r2, hamaker: pair.hamaker });
                 }
                 stiffness_for_quarter_radius_overlap(at_contact, r_min)
             }
@@ -175,10 +138,8 @@ mod tests {
         // PHYSICS.md item 14: contact gives about 0.080 N/m for R ~ 0.8 um.
         let (m, fluid) = table1();
         let pair = MaterialPair::new(&m[0], &m[0], &fluid);
-        let rules = ContactRules {
-            stiffness: StiffnessRule::QuarterRadiusOverlap,
-            damping: DampingRule::Restitution(0.01),
-        };
+        let rules =
+            ContactRules { stiffness: StiffnessRule::QuarterRadiusOverlap, damping: DampingRule::Restitution(0.01) };
         let c = rules.contact(&pair, 0.811e-6, 0.811e-6, 1e-15).unwrap();
         assert_relative_eq!(c.stiffness, 0.080, max_relative = 0.05);
     }
@@ -187,23 +148,9 @@ mod tests {
     fn double_layer_uses_the_product_of_potentials() {
         let (m, fluid) = table1();
         let pair = MaterialPair::new(&m[0], &m[1], &fluid);
-        let direct = DoubleLayer::new(
-            0.1e-6,
-            0.2e-6,
-            fluid.permittivity,
-            fluid.debye_parameter(),
-            0.049,
-            0.015,
-        );
-        let composed = pair
-            .surface_forces(1e-6, 2e-6, SurfaceTerms::ALL)
-            .double_layer
-            .unwrap();
-        assert_relative_eq!(
-            composed.energy_scale,
-            direct.energy_scale,
-            max_relative = 1e-12
-        );
+        let direct = DoubleLayer::new(0.1e-6, 0.2e-6, fluid.permittivity, fluid.debye_parameter(), 0.049, 0.015);
+        let composed = pair.surface_forces(1e-6, 2e-6, SurfaceTerms::ALL).double_layer.unwrap();
+        assert_relative_eq!(composed.energy_scale, direct.energy_scale, max_relative = 1e-12);
     }
 
     #[test]
@@ -211,26 +158,12 @@ mod tests {
         let (mut m, fluid) = table1();
         m[0].surface_potential = 0.5; // double layer far stronger than van der Waals at contact
         let pair = MaterialPair::new(&m[0], &m[0], &fluid);
-        assert!(
-            pair.surface_forces(1e-6, 1e-6, SurfaceTerms::ALL)
-                .adhesion(0.0)
-                < 0.0
-        );
-        let rules = ContactRules {
-            stiffness: StiffnessRule::QuarterRadiusOverlap,
-            damping: DampingRule::Restitution(0.5),
-        };
+        assert!(pair.surface_forces(1e-6, 1e-6, SurfaceTerms::ALL).adhesion(0.0) < 0.0);
+        let rules =
+            ContactRules { stiffness: StiffnessRule::QuarterRadiusOverlap, damping: DampingRule::Restitution(0.5) };
         let k = rules.contact(&pair, 1e-6, 1e-6, 1e-15).unwrap().stiffness;
-        let vdw = pair
-            .surface_forces(
-                1e-6,
-                1e-6,
-                SurfaceTerms {
-                    van_der_waals: true,
-                    double_layer: false,
-                },
-            )
-            .adhesion(0.0);
+        let vdw =
+            pair.surface_forces(1e-6, 1e-6, SurfaceTerms { van_der_waals: true, double_layer: false }).adhesion(0.0);
         assert_relative_eq!(k, 4.0 * vdw / 1e-6, max_relative = 1e-12);
     }
 }

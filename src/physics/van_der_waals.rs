@@ -65,11 +65,7 @@ mod tests {
 
     #[test]
     fn geometric_term_derivative_matches_finite_difference() {
-        let law = VanDerWaals {
-            hamaker: 3e-20,
-            r1: 0.08e-6,
-            r2: 0.75e-6,
-        };
+        let law = VanDerWaals { hamaker: 3e-20, r1: 0.08e-6, r2: 0.75e-6 };
         for h in [1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6] {
             let step = h * 1e-5;
             let numeric = (law.geometric(h + step).0 - law.geometric(h - step).0) / (2.0 * step);
@@ -79,24 +75,21 @@ mod tests {
 
     #[test]
     fn small_gaps_approach_the_derjaguin_limit() {
-        // For h << R the sphere-sphere term tends to R_eff / (6 h), the force to A R_eff f_R / (6 h^2).
-        let law = VanDerWaals {
-            hamaker: 3e-20,
-            r1: 0.5e-6,
-            r2: 0.5e-6,
-        };
-        let h = 0.2e-9;
-        let reff = 0.25e-6;
-        assert_relative_eq!(law.geometric(h).0, reff / (6.0 * h), max_relative = 2e-3);
+        // For h << R, Eq 5 tends to [R_eff / h + 1/2 - R_eff / (2 (R1 + R2)) + ln(h / (2 R_eff))] / 6:
+        // the Derjaguin term R_eff / (6 h) and its first corrections.
+        for (r1, r2) in [(0.5e-6, 0.5e-6), (0.08e-6, 0.75e-6)] {
+            let law = VanDerWaals { hamaker: 3e-20, r1, r2 };
+            let reff = r1 * r2 / (r1 + r2);
+            for h in [0.1e-9, 0.2e-9] {
+                let expected = (reff / h + 0.5 - reff / (2.0 * (r1 + r2)) + (h / (2.0 * reff)).ln()) / 6.0;
+                assert_relative_eq!(law.geometric(h).0, expected, max_relative = 1e-3);
+            }
+        }
     }
 
     #[test]
     fn force_is_minus_energy_gradient() {
-        let law = VanDerWaals {
-            hamaker: 3.036e-20,
-            r1: 0.08e-6,
-            r2: 0.08e-6,
-        };
+        let law = VanDerWaals { hamaker: 3.036e-20, r1: 0.08e-6, r2: 0.08e-6 };
         assert_force_is_minus_energy_gradient(&law, &gaps_nm_0_05_to_100(), "van der Waals");
     }
 }

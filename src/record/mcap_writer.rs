@@ -39,20 +39,13 @@ pub fn create_new(path: &Path) -> Result<File> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(path)
-        .with_context(|| {
-            if path.exists() {
-                format!(
-                    "{} exists already; recordings are never overwritten: pass another --out",
-                    path.display()
-                )
-            } else {
-                format!("cannot create {}", path.display())
-            }
-        })
+    OpenOptions::new().write(true).create_new(true).open(path).with_context(|| {
+        if path.exists() {
+            format!("{} exists already; recordings are never overwritten: pass another --out", path.display())
+        } else {
+            format!("cannot create {}", path.display())
+        }
+    })
 }
 
 impl McapRecorder {
@@ -66,21 +59,12 @@ impl McapRecorder {
             .create(BufWriter::new(file))?;
         let mut out = Output::new(writer, header)?;
         let (tx, rx) = bounded::<Msg>(4);
-        let handle = std::thread::Builder::new()
-            .name("mcap-writer".into())
-            .spawn(move || out.drain(rx))?;
-        Ok(McapRecorder {
-            path: path.into(),
-            tx: Some(tx),
-            handle: Some(handle),
-        })
+        let handle = std::thread::Builder::new().name("mcap-writer".into()).spawn(move || out.drain(rx))?;
+        Ok(McapRecorder { path: path.into(), tx: Some(tx), handle: Some(handle) })
     }
 
     fn send(&mut self, msg: Msg) -> Result<()> {
-        let tx = self
-            .tx
-            .as_ref()
-            .ok_or_else(|| anyhow!("recording already finished"))?;
+        let tx = self.tx.as_ref().ok_or_else(|| anyhow!("recording already finished"))?;
         if tx.send(msg).is_err() {
             // The writer thread ended early: report its error.
             self.finish()?;
@@ -130,31 +114,16 @@ impl Output {
         let cloud_schema = <foxglove::messages::PointCloud as foxglove::Encode>::get_schema()
             .expect("foxglove.PointCloud has a schema");
         let schemas: [(&str, &str, Vec<u8>); 5] = [
-            (
-                TOPIC_PARTICLES,
-                "foxglove.PointCloud",
-                cloud_schema.data.to_vec(),
-            ),
-            (
-                TOPIC_PARTICLE_TABLE,
-                "cemdem.ParticleTable",
-                schema::particle_table_descriptor(),
-            ),
-            (
-                TOPIC_CONTACTS,
-                "cemdem.Contacts",
-                schema::contacts_descriptor(),
-            ),
+            (TOPIC_PARTICLES, "foxglove.PointCloud", cloud_schema.data.to_vec()),
+            (TOPIC_PARTICLE_TABLE, "cemdem.ParticleTable", schema::particle_table_descriptor()),
+            (TOPIC_CONTACTS, "cemdem.Contacts", schema::contacts_descriptor()),
             (TOPIC_STATS, "cemdem.Stats", schema::stats_descriptor()),
             (TOPIC_EVENTS, "cemdem.Event", schema::event_descriptor()),
         ];
         let mut channels = BTreeMap::new();
         for (topic, name, data) in schemas {
             let schema_id = writer.add_schema(name, "protobuf", &data)?;
-            channels.insert(
-                topic,
-                writer.add_channel(schema_id, topic, "protobuf", &BTreeMap::new())?,
-            );
+            channels.insert(topic, writer.add_channel(schema_id, topic, "protobuf", &BTreeMap::new())?);
         }
         writer.attach(&Attachment {
             log_time: 0,
@@ -172,24 +141,11 @@ impl Output {
                 data: data.as_slice().into(),
             })?;
         }
-        writer.write_metadata(&Metadata {
-            name: METADATA_NAME.into(),
-            metadata: header.metadata.clone(),
-        })?;
-        let mut out = Output {
-            writer,
-            particles: header.particles.clone(),
-            channels,
-            sequence: 0,
-        };
+        writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata: header.metadata.clone() })?;
+        let mut out = Output { writer, particles: header.particles.clone(), channels, sequence: 0 };
         let table = ParticleTable {
             radius_m: header.particles.radius.clone(),
-            material: header
-                .particles
-                .material
-                .iter()
-                .map(|&m| m as u32)
-                .collect(),
+            material: header.particles.material.iter().map(|&m| m as u32).collect(),
             mass_kg: header.particles.mass.clone(),
             material_names: header.material_names.clone(),
             box_size_m: header.box_size.to_vec(),
@@ -213,11 +169,7 @@ impl Output {
     fn drain(&mut self, rx: Receiver<Msg>) -> Result<()> {
         let result = rx.iter().try_for_each(|msg| self.record(msg));
         // Finish the file whatever happened, so that it stays readable up to here.
-        let finished = self
-            .writer
-            .finish()
-            .map(|_| ())
-            .map_err(anyhow::Error::from);
+        let finished = self.writer.finish().map(|_| ()).map_err(anyhow::Error::from);
         result.and(finished)
     }
 
@@ -225,11 +177,7 @@ impl Output {
         match msg {
             Msg::Frame(frame, stats) => {
                 let t = nanos(frame.time);
-                self.write(
-                    TOPIC_PARTICLES,
-                    t,
-                    &point_cloud::encode(&frame, &self.particles).encode_to_vec(),
-                )?;
+                self.write(TOPIC_PARTICLES, t, &point_cloud::encode(&frame, &self.particles).encode_to_vec())?;
                 let c = &frame.contacts;
                 let contacts = Contacts {
                     step: frame.step,
@@ -255,12 +203,7 @@ impl Output {
                 self.write(TOPIC_STATS, t, &s.encode_to_vec())
             }
             Msg::Event(e) => {
-                let ev = Event {
-                    step: e.step,
-                    time_s: e.time,
-                    kind: e.kind.as_str().into(),
-                    message: e.message,
-                };
+                let ev = Event { step: e.step, time_s: e.time, kind: e.kind.as_str().into(), message: e.message };
                 self.write(TOPIC_EVENTS, nanos(e.time), &ev.encode_to_vec())
             }
         }

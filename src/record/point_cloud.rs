@@ -2,9 +2,7 @@
 //! `rerun file.mcap` draw it, and it holds everything a restart needs.
 
 use crate::frame::{Frame, Particles};
-use foxglove::messages::{
-    PackedElementField, PointCloud, Timestamp, packed_element_field::NumericType,
-};
+use foxglove::messages::{PackedElementField, PointCloud, Timestamp, packed_element_field::NumericType};
 
 /// (name, byte offset, type) of each field of a point.
 const FIELDS: [(&str, u32, NumericType); 13] = [
@@ -28,12 +26,7 @@ pub fn encode(frame: &Frame, particles: &Particles) -> PointCloud {
     let mut data = Vec::with_capacity(STRIDE * frame.position.len());
     for i in 0..frame.position.len() {
         let (p, v, f) = (frame.position[i], frame.velocity[i], frame.force[i]);
-        for x in p
-            .iter()
-            .chain(&v)
-            .chain(&f)
-            .chain(std::iter::once(&particles.radius[i]))
-        {
+        for x in p.iter().chain(&v).chain(&f).chain(std::iter::once(&particles.radius[i])) {
             data.extend_from_slice(&x.to_le_bytes());
         }
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() as f32;
@@ -43,20 +36,13 @@ pub fn encode(frame: &Frame, particles: &Particles) -> PointCloud {
     }
     let nanos = (frame.time * 1e9).round() as u64;
     PointCloud {
-        timestamp: Some(Timestamp::new(
-            (nanos / 1_000_000_000) as u32,
-            (nanos % 1_000_000_000) as u32,
-        )),
+        timestamp: Some(Timestamp::new((nanos / 1_000_000_000) as u32, (nanos % 1_000_000_000) as u32)),
         frame_id: "box".into(),
         pose: None,
         point_stride: STRIDE as u32,
         fields: FIELDS
             .iter()
-            .map(|&(name, offset, ty)| PackedElementField {
-                name: name.into(),
-                offset,
-                r#type: ty as i32,
-            })
+            .map(|&(name, offset, ty)| PackedElementField { name: name.into(), offset, r#type: ty as i32 })
             .collect(),
         data: data.into(),
     }
@@ -76,26 +62,13 @@ pub fn decode(cloud: &PointCloud) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[
     let names = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"];
     let offsets: Vec<usize> = names.iter().map(|n| offset(n)).collect::<Result<_, _>>()?;
     if stride == 0 || cloud.data.len() % stride != 0 {
-        return Err(format!(
-            "point cloud data of {} bytes is not a multiple of its stride {stride}",
-            cloud.data.len()
-        ));
+        return Err(format!("point cloud data of {} bytes is not a multiple of its stride {stride}", cloud.data.len()));
     }
     let n = cloud.data.len() / stride;
-    let read = |i: usize, o: usize| {
-        f64::from_le_bytes(
-            cloud.data[i * stride + o..i * stride + o + 8]
-                .try_into()
-                .unwrap(),
-        )
-    };
-    let triple = |i: usize, k: usize| {
-        [
-            read(i, offsets[3 * k]),
-            read(i, offsets[3 * k + 1]),
-            read(i, offsets[3 * k + 2]),
-        ]
-    };
+    let read =
+        |i: usize, o: usize| f64::from_le_bytes(cloud.data[i * stride + o..i * stride + o + 8].try_into().unwrap());
+    let triple =
+        |i: usize, k: usize| [read(i, offsets[3 * k]), read(i, offsets[3 * k + 1]), read(i, offsets[3 * k + 2])];
     Ok((
         (0..n).map(|i| triple(i, 0)).collect(),
         (0..n).map(|i| triple(i, 1)).collect(),

@@ -44,10 +44,7 @@ impl Recording {
     }
 
     pub fn end(&self) -> Option<&(u64, f64, String, String)> {
-        self.events
-            .iter()
-            .rev()
-            .find(|e| matches!(e.2.as_str(), "finished" | "aborted" | "settled"))
+        self.events.iter().rev().find(|e| matches!(e.2.as_str(), "finished" | "aborted" | "settled"))
     }
 }
 
@@ -100,8 +97,7 @@ pub fn read(
                     }
                     Record::Metadata(m) if m.name == METADATA_NAME => rec.metadata = m.metadata,
                     Record::Attachment { header, data, .. } => {
-                        rec.attachments
-                            .push((header.name, header.media_type, data.into_owned()))
+                        rec.attachments.push((header.name, header.media_type, data.into_owned()))
                     }
                     Record::Message { header, data } => {
                         let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
@@ -114,10 +110,8 @@ pub fn read(
                         if topic == TOPIC_STATS {
                             let frame = std::mem::take(&mut pending);
                             rec.frames += 1;
-                            rec.time_span = Some(
-                                rec.time_span
-                                    .map_or((frame.time, frame.time), |(a, _)| (a, frame.time)),
-                            );
+                            rec.time_span =
+                                Some(rec.time_span.map_or((frame.time, frame.time), |(a, _)| (a, frame.time)));
                             stopped = on_frame(&rec, frame).is_break();
                         }
                     }
@@ -137,12 +131,7 @@ pub fn read(
     Ok(rec)
 }
 
-fn take_message(
-    rec: &mut Recording,
-    pending: &mut Frame,
-    topic: &str,
-    data: &[u8],
-) -> Result<(), String> {
+fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u8]) -> Result<(), String> {
     let bad = |e: prost::DecodeError| format!("undecodable message on {topic}: {e}");
     match topic {
         TOPIC_PARTICLE_TABLE => {
@@ -161,11 +150,7 @@ fn take_message(
             let cloud = PointCloud::decode(data).map_err(bad)?;
             let (p, v, f) = point_cloud::decode(&cloud)?;
             if p.len() != rec.particles.len() {
-                return Err(format!(
-                    "a frame holds {} particles, the particle table {}",
-                    p.len(),
-                    rec.particles.len()
-                ));
+                return Err(format!("a frame holds {} particles, the particle table {}", p.len(), rec.particles.len()));
             }
             (pending.position, pending.velocity, pending.force) = (p, v, f);
         }
@@ -204,11 +189,7 @@ pub fn frame_at(path: &Path, index: Option<u64>) -> Result<(Recording, Option<Fr
         if index.is_none() || stop {
             found = Some(frame);
         }
-        if stop {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
+        if stop { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
     })?;
     Ok((rec, found))
 }

@@ -3,9 +3,7 @@
 
 use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
-use prost_types::{
-    DescriptorProto, FieldDescriptorProto, FieldOptions, FileDescriptorProto, FileDescriptorSet,
-};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FieldOptions, FileDescriptorProto, FileDescriptorSet};
 
 /// Static particle data, once per recording (indexed by particle id).
 #[derive(Clone, PartialEq, Message)]
@@ -81,17 +79,10 @@ fn field(name: &str, number: i32, ty: Type, repeated: bool) -> FieldDescriptorPr
     FieldDescriptorProto {
         name: Some(name.into()),
         number: Some(number),
-        label: Some(if repeated {
-            Label::Repeated
-        } else {
-            Label::Optional
-        } as i32),
+        label: Some(if repeated { Label::Repeated } else { Label::Optional } as i32),
         r#type: Some(ty as i32),
         json_name: Some(name.into()),
-        options: (repeated && ty != Type::String).then(|| FieldOptions {
-            packed: Some(true),
-            ..Default::default()
-        }),
+        options: (repeated && ty != Type::String).then(|| FieldOptions { packed: Some(true), ..Default::default() }),
         ..Default::default()
     }
 }
@@ -102,11 +93,7 @@ fn descriptor(message: &str, fields: Vec<FieldDescriptorProto>) -> Vec<u8> {
         file: vec![FileDescriptorProto {
             name: Some(format!("cemdem/{message}.proto")),
             package: Some("cemdem".into()),
-            message_type: vec![DescriptorProto {
-                name: Some(message.into()),
-                field: fields,
-                ..Default::default()
-            }],
+            message_type: vec![DescriptorProto { name: Some(message.into()), field: fields, ..Default::default() }],
             syntax: Some("proto3".into()),
             ..Default::default()
         }],

@@ -31,9 +31,7 @@ impl Distribution {
             if min > 0.0 && min <= max && max.is_finite() {
                 Ok((min * UM, max * UM))
             } else {
-                Err(format!(
-                    "need 0 < min_um <= max_um, got min_um = {min}, max_um = {max}"
-                ))
+                Err(format!("need 0 < min_um <= max_um, got min_um = {min}, max_um = {max}"))
             }
         };
         match *spec {
@@ -41,32 +39,19 @@ impl Distribution {
                 let (min, max) = range(min_um, max_um)?;
                 Ok(Distribution::Uniform { min, max })
             }
-            RadiusDistribution::Lognormal {
-                median_um,
-                sigma,
-                min_um,
-                max_um,
-            } => {
+            RadiusDistribution::Lognormal { median_um, sigma, min_um, max_um } => {
                 let (min, max) = range(min_um, max_um)?;
                 if !(median_um > 0.0 && sigma > 0.0 && sigma.is_finite()) {
-                    return Err(format!(
-                        "need median_um > 0 and sigma > 0, got {median_um}, {sigma}"
-                    ));
+                    return Err(format!("need median_um > 0 and sigma > 0, got {median_um}, {sigma}"));
                 }
-                let law =
-                    LogNormal::new((median_um * UM).ln(), sigma).map_err(|e| e.to_string())?;
+                let law = LogNormal::new((median_um * UM).ln(), sigma).map_err(|e| e.to_string())?;
                 let mass = law_mass(median_um * UM, sigma, min, max);
                 if mass < 1e-6 {
-                    return Err(format!(
-                        "[{min_um}, {max_um}] um holds only {mass:.1e} of this log-normal"
-                    ));
+                    return Err(format!("[{min_um}, {max_um}] um holds only {mass:.1e} of this log-normal"));
                 }
                 Ok(Distribution::Lognormal { law, min, max })
             }
-            RadiusDistribution::Table {
-                ref radius_um,
-                ref cumulative_fraction,
-            } => {
+            RadiusDistribution::Table { ref radius_um, ref cumulative_fraction } => {
                 let ok = radius_um.len() >= 2
                     && radius_um.len() == cumulative_fraction.len()
                     && radius_um[0] > 0.0
@@ -88,9 +73,7 @@ impl Distribution {
     /// Smallest and largest radius it can produce [m].
     pub fn bounds(&self) -> (f64, f64) {
         match self {
-            Distribution::Uniform { min, max } | Distribution::Lognormal { min, max, .. } => {
-                (*min, *max)
-            }
+            Distribution::Uniform { min, max } | Distribution::Lognormal { min, max, .. } => (*min, *max),
             Distribution::Table { radius, .. } => (radius[0], *radius.last().unwrap()),
         }
     }
@@ -107,11 +90,7 @@ impl Distribution {
             Distribution::Table { radius, cdf } => {
                 let u: f64 = rng.random();
                 let i = cdf.partition_point(|&c| c < u).clamp(1, cdf.len() - 1);
-                let t = if cdf[i] > cdf[i - 1] {
-                    (u - cdf[i - 1]) / (cdf[i] - cdf[i - 1])
-                } else {
-                    0.0
-                };
+                let t = if cdf[i] > cdf[i - 1] { (u - cdf[i - 1]) / (cdf[i] - cdf[i - 1]) } else { 0.0 };
                 radius[i - 1] + t * (radius[i] - radius[i - 1])
             }
         }
@@ -127,10 +106,8 @@ fn law_mass(median: f64, sigma: f64, min: f64, max: f64) -> f64 {
 /// Abramowitz and Stegun 7.1.26 (|error| < 1.5e-7), enough to reject empty truncations.
 fn erf(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
-    let poly = t
-        * (0.254_829_592
-            + t * (-0.284_496_736
-                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     (1.0 - poly * (-x * x).exp()).copysign(x)
 }
 
@@ -169,20 +146,8 @@ mod tests {
 
     #[test]
     fn bad_ranges_are_refused() {
-        assert!(
-            Distribution::from_spec(&RadiusDistribution::Uniform {
-                min_um: -1.0,
-                max_um: 2.0
-            })
-            .is_err()
-        );
-        assert!(
-            Distribution::from_spec(&RadiusDistribution::Uniform {
-                min_um: 3.0,
-                max_um: 2.0
-            })
-            .is_err()
-        );
+        assert!(Distribution::from_spec(&RadiusDistribution::Uniform { min_um: -1.0, max_um: 2.0 }).is_err());
+        assert!(Distribution::from_spec(&RadiusDistribution::Uniform { min_um: 3.0, max_um: 2.0 }).is_err());
         assert!(
             Distribution::from_spec(&RadiusDistribution::Lognormal {
                 median_um: 1.0,

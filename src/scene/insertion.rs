@@ -33,11 +33,7 @@ pub fn insert(scene: &Scene) -> Result<Vec<Seeded>, InsertionError> {
         Population::Placed(ps) => {
             return Ok(ps
                 .iter()
-                .map(|p| Seeded {
-                    position: p.position,
-                    radius: p.radius,
-                    material: p.material,
-                })
+                .map(|p| Seeded { position: p.position, radius: p.radius, material: p.material })
                 .collect());
         }
         Population::Random(sets) => sets,
@@ -58,13 +54,7 @@ pub fn insert(scene: &Scene) -> Result<Vec<Seeded>, InsertionError> {
     // Periodic axes get a whole number of cells so that the cell index wraps exactly.
     let wanted = 2.0 * r_max + sep;
     let counts = [0, 1].map(|a| ((size[a] / wanted).floor() as i64).max(1));
-    let cell = [0, 1, 2].map(|a| {
-        if periodic && a < 2 {
-            size[a] / counts[a] as f64
-        } else {
-            wanted
-        }
-    });
+    let cell = [0, 1, 2].map(|a| if periodic && a < 2 { size[a] / counts[a] as f64 } else { wanted });
     let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     let mut placed: Vec<Seeded> = Vec::with_capacity(todo.len());
     let key = |p: [f64; 3]| [0, 1, 2].map(|a| (p[a] / cell[a]).floor() as i64);
@@ -93,11 +83,7 @@ pub fn insert(scene: &Scene) -> Result<Vec<Seeded>, InsertionError> {
             });
             if clear {
                 grid.entry(k).or_default().push(placed.len());
-                placed.push(Seeded {
-                    position: p,
-                    radius,
-                    material,
-                });
+                placed.push(Seeded { position: p, radius, material });
                 done = true;
                 break;
             }

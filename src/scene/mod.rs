@@ -88,10 +88,7 @@ impl Scene {
     pub fn parse(path: &Path, source: &str) -> Result<Scene, SceneError> {
         let spec: SceneFile = toml::from_str(source).map_err(|e| SceneError {
             file: path.into(),
-            key: e
-                .span()
-                .map(|s| key_at(source, s.start))
-                .unwrap_or_else(|| "(toml)".into()),
+            key: e.span().map(|s| key_at(source, s.start)).unwrap_or_else(|| "(toml)".into()),
             message: e.message().to_string(),
         })?;
         Validator { path }.scene(spec, source)
@@ -116,37 +113,28 @@ impl Scene {
                     widen(s.material, lo, hi);
                 }
             }
-            Population::Placed(ps) => ps
-                .iter()
-                .for_each(|p| widen(p.material, p.radius, p.radius)),
+            Population::Placed(ps) => ps.iter().for_each(|p| widen(p.material, p.radius, p.radius)),
         }
         bounds
     }
 }
 
 fn find_material(materials: &[Material], name: &str) -> Option<usize> {
-    materials.iter().position(|m| m.name == name).or_else(|| {
-        name.parse::<usize>()
-            .ok()
-            .filter(|&i| i >= 1 && i <= materials.len())
-            .map(|i| i - 1)
-    })
+    materials
+        .iter()
+        .position(|m| m.name == name)
+        .or_else(|| name.parse::<usize>().ok().filter(|&i| i >= 1 && i <= materials.len()).map(|i| i - 1))
 }
 
 /// The dotted key of the TOML table or assignment in force at byte `offset` of `source`.
 fn key_at(source: &str, offset: usize) -> String {
     let before = &source[..offset.min(source.len())];
-    let table = before.lines().rev().find_map(|l| {
-        l.trim()
-            .strip_prefix('[')
-            .map(|t| t.trim_matches(|c| c == '[' || c == ']').to_string())
-    });
+    let table = before
+        .lines()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix('[').map(|t| t.trim_matches(|c| c == '[' || c == ']').to_string()));
     let line = before.lines().last().unwrap_or("");
-    let key = line
-        .split('=')
-        .next()
-        .map(str::trim)
-        .filter(|k| !k.is_empty() && !line.trim_start().starts_with('['));
+    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !line.trim_start().starts_with('['));
     match (table, key) {
         (Some(t), Some(k)) => format!("{t}.{k}"),
         (Some(t), None) => t,
@@ -161,11 +149,7 @@ struct Validator<'a> {
 
 impl Validator<'_> {
     fn err(&self, key: impl Into<String>, message: impl Into<String>) -> SceneError {
-        SceneError {
-            file: self.path.into(),
-            key: key.into(),
-            message: message.into(),
-        }
+        SceneError { file: self.path.into(), key: key.into(), message: message.into() }
     }
 
     fn positive(&self, key: &str, v: f64) -> Result<f64, SceneError> {
@@ -188,11 +172,7 @@ impl Validator<'_> {
         let f = &spec.fluid;
         let fluid = Fluid {
             temperature: self.positive("fluid.temperature_k", f.temperature_k)?,
-            ionic_strength: self.at_least(
-                "fluid.ionic_strength_mol_per_m3",
-                f.ionic_strength_mol_per_m3,
-                0.0,
-            )?,
+            ionic_strength: self.at_least("fluid.ionic_strength_mol_per_m3", f.ionic_strength_mol_per_m3, 0.0)?,
             permittivity: self.at_least("fluid.permittivity", f.permittivity, 1.0)?,
             refractive_index: self.at_least("fluid.refractive_index", f.refractive_index, 1.0)?,
             uv_frequency: self.positive("fluid.uv_frequency_hz", f.uv_frequency_hz)?,
@@ -216,11 +196,7 @@ impl Validator<'_> {
                 density: self.positive(&key("density_kg_per_m3"), m.density_kg_per_m3)?,
                 surface_potential: m.surface_potential_v,
                 permittivity: self.at_least(&key("permittivity"), m.permittivity, 1.0)?,
-                refractive_index: self.at_least(
-                    &key("refractive_index"),
-                    m.refractive_index,
-                    1.0,
-                )?,
+                refractive_index: self.at_least(&key("refractive_index"), m.refractive_index, 1.0)?,
             });
         }
         let mut box_size = [0.0; 3];
@@ -240,25 +216,14 @@ impl Validator<'_> {
                         let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
                         self.err(
                             key("material"),
-                            format!(
-                                "unknown material '{}'; known: {}",
-                                p.material,
-                                names.join(", ")
-                            ),
+                            format!("unknown material '{}'; known: {}", p.material, names.join(", ")),
                         )
                     })?;
                     if p.count < 0 {
-                        return Err(
-                            self.err(key("count"), format!("must be >= 0, got {}", p.count))
-                        );
+                        return Err(self.err(key("count"), format!("must be >= 0, got {}", p.count)));
                     }
-                    let radius = Distribution::from_spec(&p.radius)
-                        .map_err(|m| self.err(key("radius"), m))?;
-                    sets.push(ParticleSet {
-                        material,
-                        count: p.count as usize,
-                        radius,
-                    });
+                    let radius = Distribution::from_spec(&p.radius).map_err(|m| self.err(key("radius"), m))?;
+                    sets.push(ParticleSet { material, count: p.count as usize, radius });
                 }
                 Population::Random(sets)
             }
@@ -273,32 +238,20 @@ impl Validator<'_> {
             {
                 return Err(self.err(
                     "insertion.min_um / insertion.max_um",
-                    format!(
-                        "axis {a}: need 0 <= min < max <= box size ({} um)",
-                        box_size[a] / UM
-                    ),
+                    format!("axis {a}: need 0 <= min < max <= box size ({} um)", box_size[a] / UM),
                 ));
             }
         }
-        let min_separation = self.at_least(
-            "insertion.min_separation_nm",
-            ins.min_separation_nm.unwrap_or(10.0),
-            0.0,
-        )? * NM;
-        let cutoff = match (
-            spec.adhesion.cutoff_nm,
-            spec.adhesion.cutoff_weight_fraction,
-        ) {
+        let min_separation =
+            self.at_least("insertion.min_separation_nm", ins.min_separation_nm.unwrap_or(10.0), 0.0)? * NM;
+        let cutoff = match (spec.adhesion.cutoff_nm, spec.adhesion.cutoff_weight_fraction) {
             (Some(_), Some(_)) => {
-                return Err(self.err(
-                    "adhesion",
-                    "give cutoff_nm or cutoff_weight_fraction, not both",
-                ));
+                return Err(self.err("adhesion", "give cutoff_nm or cutoff_weight_fraction, not both"));
             }
             (Some(nm), None) => CutoffRule::Gap(self.at_least("adhesion.cutoff_nm", nm, 0.0)? * NM),
-            (None, w) => CutoffRule::WeightFraction(
-                self.positive("adhesion.cutoff_weight_fraction", w.unwrap_or(0.01))?,
-            ),
+            (None, w) => {
+                CutoffRule::WeightFraction(self.positive("adhesion.cutoff_weight_fraction", w.unwrap_or(0.01))?)
+            }
         };
         if let Some(k) = spec.contact.stiffness_n_per_m {
             self.positive("contact.stiffness_n_per_m", k)?;
@@ -337,21 +290,11 @@ impl Validator<'_> {
             self.positive("settle.max_speed_m_per_s", s.max_speed_m_per_s)?;
             self.at_least("settle.hold_s", s.hold_s, 0.0)?;
         }
-        self.positive(
-            "watchdog.max_overlap_over_rmin",
-            spec.watchdog.max_overlap_over_rmin,
-        )?;
-        self.positive(
-            "watchdog.max_speed_m_per_s",
-            spec.watchdog.max_speed_m_per_s,
-        )?;
-        let skin =
-            self.positive("neighbours.skin_um", spec.neighbours.skin_um.unwrap_or(0.3))? * UM;
+        self.positive("watchdog.max_overlap_over_rmin", spec.watchdog.max_overlap_over_rmin)?;
+        self.positive("watchdog.max_speed_m_per_s", spec.watchdog.max_speed_m_per_s)?;
+        let skin = self.positive("neighbours.skin_um", spec.neighbours.skin_um.unwrap_or(0.3))? * UM;
         let name = spec.name.clone().unwrap_or_else(|| {
-            self.path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "scene".into())
+            self.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into())
         });
         Ok(Scene {
             name,
@@ -376,11 +319,7 @@ impl Validator<'_> {
         materials: &[Material],
         box_size: [f64; 3],
     ) -> Result<Vec<PlacedParticle>, SceneError> {
-        let file = self
-            .path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&start.csv);
+        let file = self.path.parent().unwrap_or(Path::new(".")).join(&start.csv);
         let text = std::fs::read_to_string(&file)
             .map_err(|e| self.err("start.csv", format!("cannot read {}: {e}", file.display())))?;
         let mut lines = text.lines();
@@ -388,29 +327,17 @@ impl Validator<'_> {
         if header != "x_m,y_m,z_m,radius_m,material" {
             return Err(self.err(
                 "start.csv",
-                format!(
-                    "{}: header must be x_m,y_m,z_m,radius_m,material, got '{header}'",
-                    file.display()
-                ),
+                format!("{}: header must be x_m,y_m,z_m,radius_m,material, got '{header}'", file.display()),
             ));
         }
         let mut out = Vec::new();
         for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let bad = |what: &str| {
-                self.err(
-                    "start.csv",
-                    format!("{} line {}: {what}", file.display(), n + 2),
-                )
-            };
+            let bad = |what: &str| self.err("start.csv", format!("{} line {}: {what}", file.display(), n + 2));
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
             if cols.len() != 5 {
                 return Err(bad("expected 5 columns"));
             }
-            let num = |i: usize| {
-                cols[i]
-                    .parse::<f64>()
-                    .map_err(|_| bad(&format!("column {} is not a number", i + 1)))
-            };
+            let num = |i: usize| cols[i].parse::<f64>().map_err(|_| bad(&format!("column {} is not a number", i + 1)));
             let position = [num(0)?, num(1)?, num(2)?];
             let radius = num(3)?;
             if !(radius > 0.0 && radius.is_finite()) {
@@ -419,19 +346,12 @@ impl Validator<'_> {
             if (0..3).any(|a| !(position[a] >= 0.0 && position[a] <= box_size[a])) {
                 return Err(bad("the centre lies outside the box"));
             }
-            let material = find_material(materials, cols[4])
-                .ok_or_else(|| bad(&format!("unknown material '{}'", cols[4])))?;
-            out.push(PlacedParticle {
-                position,
-                radius,
-                material,
-            });
+            let material =
+                find_material(materials, cols[4]).ok_or_else(|| bad(&format!("unknown material '{}'", cols[4])))?;
+            out.push(PlacedParticle { position, radius, material });
         }
         if out.is_empty() {
-            return Err(self.err(
-                "start.csv",
-                format!("{} holds no particles", file.display()),
-            ));
+            return Err(self.err("start.csv", format!("{} holds no particles", file.display())));
         }
         Ok(out)
     }

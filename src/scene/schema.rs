@@ -97,17 +97,9 @@ pub enum RadiusDistribution {
     Uniform { min_um: f64, max_um: f64 },
     /// Log-normal in radius: ln R is normal with mean ln(median) and standard deviation
     /// `sigma`, truncated to [min_um, max_um].
-    Lognormal {
-        median_um: f64,
-        sigma: f64,
-        min_um: f64,
-        max_um: f64,
-    },
+    Lognormal { median_um: f64, sigma: f64, min_um: f64, max_um: f64 },
     /// Tabulated cumulative number fraction against radius, interpolated linearly.
-    Table {
-        radius_um: Vec<f64>,
-        cumulative_fraction: Vec<f64>,
-    },
+    Table { radius_um: Vec<f64>, cumulative_fraction: Vec<f64> },
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -211,11 +203,7 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec {
-            frame_interval_s: 0.01,
-            levels: 7,
-            live_interval_s: None,
-        }
+        OutputSpec { frame_interval_s: 0.01, levels: 7, live_interval_s: None }
     }
 }
 
@@ -240,9 +228,6 @@ pub struct WatchdogSpec {
 
 impl Default for WatchdogSpec {
     fn default() -> Self {
-        WatchdogSpec {
-            max_overlap_over_rmin: 0.5,
-            max_speed_m_per_s: 1.0,
-        }
+        WatchdogSpec { max_overlap_over_rmin: 0.5, max_speed_m_per_s: 1.0 }
     }
 }
