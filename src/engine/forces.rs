@@ -25,7 +25,7 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
     let normal = d / r;
     let gap = r - p.radius_sum;
     let repulsion = if gap < 0.0 {
-        let approach = (state.velocity[a] - state.velocity[b]).dot(normal);
+        let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(normal);
         p.stiffness * -gap + p.damping * approach - p.adhesion_in_contact
     } else {
         match &list.laws[k] {
@@ -46,7 +46,17 @@ pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_s
         });
     }
     let slots: &[DVec3] = pair_slots;
-    let State { position, velocity, force, radius, drag, body_force, wall_stiffness, wall_damping, .. } = state;
+    let State {
+        position,
+        predicted_velocity: velocity,
+        force,
+        radius,
+        drag,
+        body_force,
+        wall_stiffness,
+        wall_damping,
+        ..
+    } = state;
     force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
         let mut total = DVec3::new(0.0, 0.0, body_force[i]) - drag[i] * velocity[i];
         total += domain.wall_force(position[i], velocity[i], radius[i], wall_stiffness[i], wall_damping[i]);

@@ -12,6 +12,9 @@ pub struct State {
     pub position: Vec<DVec3>,
     /// Velocity [m/s].
     pub velocity: Vec<DVec3>,
+    /// The velocity the step will end with, predicted from the last force (v + f/m dt/2 after
+    /// the first kick) [m/s]; damping and drag use it (see `integrate`).
+    pub predicted_velocity: Vec<DVec3>,
     /// Total force of the last evaluation [N].
     pub force: Vec<DVec3>,
     /// Radius [m].
@@ -37,6 +40,7 @@ impl State {
             s.id.push(id as u32);
             s.position.push(DVec3::from_array(p.position));
             s.velocity.push(DVec3::ZERO);
+            s.predicted_velocity.push(DVec3::ZERO);
             s.force.push(DVec3::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);
@@ -69,6 +73,7 @@ impl State {
         apply(&mut self.id, order);
         apply(&mut self.position, order);
         apply(&mut self.velocity, order);
+        apply(&mut self.predicted_velocity, order);
         apply(&mut self.force, order);
         apply(&mut self.radius, order);
         apply(&mut self.material, order);

@@ -107,7 +107,11 @@ pub(crate) mod tests {
         let (m, fluid) = table1();
         for a in &m {
             for b in &m {
-                assert_relative_eq!(hamaker_constant(a, b, &fluid), hamaker_constant(b, a, &fluid), max_relative = 1e-15);
+                assert_relative_eq!(
+                    hamaker_constant(a, b, &fluid),
+                    hamaker_constant(b, a, &fluid),
+                    max_relative = 1e-15
+                );
             }
         }
     }

@@ -126,15 +126,18 @@ fn find_material(materials: &[Material], name: &str) -> Option<usize> {
         .or_else(|| name.parse::<usize>().ok().filter(|&i| i >= 1 && i <= materials.len()).map(|i| i - 1))
 }
 
-/// The dotted key of the TOML table or assignment in force at byte `offset` of `source`.
+/// The dotted key of the TOML table or assignment on the line holding byte `offset`.
 fn key_at(source: &str, offset: usize) -> String {
-    let before = &source[..offset.min(source.len())];
-    let table = before
-        .lines()
-        .rev()
-        .find_map(|l| l.trim().strip_prefix('[').map(|t| t.trim_matches(|c| c == '[' || c == ']').to_string()));
-    let line = before.lines().last().unwrap_or("");
-    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !line.trim_start().starts_with('['));
+    let offset = offset.min(source.len());
+    let start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let end = source[offset..].find('\n').map_or(source.len(), |i| offset + i);
+    let line = source[start..end].trim();
+    let header = |l: &str| l.strip_prefix('[').map(|t| t.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    if let Some(table) = header(line) {
+        return table;
+    }
+    let table = source[..start].lines().rev().find_map(|l| header(l.trim()));
+    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty());
     match (table, key) {
         (Some(t), Some(k)) => format!("{t}.{k}"),
         (Some(t), None) => t,

@@ -122,7 +122,7 @@ pub struct InsertionSpec {
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ForcesSpec {
     pub gravity: bool,
     pub gravity_m_per_s2: f64,
@@ -191,7 +191,7 @@ pub struct NeighbourSpec {
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct OutputSpec {
     /// Simulated time between recorded frames [s].
     pub frame_interval_s: f64,
@@ -218,7 +218,7 @@ pub struct SettleSpec {
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct WatchdogSpec {
     /// Stop when an overlap exceeds this fraction of the pair's smaller radius.
     pub max_overlap_over_rmin: f64,

@@ -1,0 +1,93 @@
+//! Scenes for tests, written to a fresh temporary folder.
+#![allow(dead_code)]
+
+use cemdem::engine::Simulation;
+use cemdem::model::Model;
+use cemdem::scene::Scene;
+use cemdem::scene::insertion::insert;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+static COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A fresh folder under the system temp dir.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "cemdem-test-{}-{}-{}",
+        std::process::id(),
+        tag,
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+pub const FLUID_AND_MATERIALS: &str = r#"
+[fluid]
+temperature_k = 293.15
+ionic_strength_mol_per_m3 = 684.0
+permittivity = 60.35
+refractive_index = 1.34
+uv_frequency_hz = 3.0e15
+viscosity_pa_s = 1.0e-3
+
+[[material]]
+name = "clinker"
+density_kg_per_m3 = 3267.0
+surface_potential_v = 0.049
+permittivity = 3.80
+refractive_index = 1.68
+
+[[material]]
+name = "limestone"
+density_kg_per_m3 = 2784.0
+surface_potential_v = 0.015
+permittivity = 3.30
+refractive_index = 1.60
+
+[[material]]
+name = "quartz"
+density_kg_per_m3 = 2600.0
+surface_potential_v = 0.016
+permittivity = 1.55
+refractive_index = 2.00
+"#;
+
+/// Writes `scene.toml` (Table 1 materials plus `body`) and, if given, `start.csv`.
+pub fn write_scene(tag: &str, body: &str, csv: Option<&str>) -> PathBuf {
+    let dir = temp_dir(tag);
+    if let Some(csv) = csv {
+        std::fs::write(dir.join("start.csv"), csv).unwrap();
+    }
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, format!("name = \"{tag}\"\n{body}\n{FLUID_AND_MATERIALS}")).unwrap();
+    path
+}
+
+/// CSV rows `x_m,y_m,z_m,radius_m,material` from (position [m], radius [m], 1-based material).
+pub fn csv(rows: &[([f64; 3], f64, usize)]) -> String {
+    let mut s = String::from("x_m,y_m,z_m,radius_m,material\n");
+    for (p, r, m) in rows {
+        s += &format!("{:e},{:e},{:e},{:e},{}\n", p[0], p[1], p[2], r, m);
+    }
+    s
+}
+
+pub fn load(path: &PathBuf) -> (Scene, Model) {
+    let scene = Scene::load(path).unwrap_or_else(|e| panic!("{e}"));
+    let model = Model::new(&scene).unwrap_or_else(|e| panic!("{e}"));
+    (scene, model)
+}
+
+pub fn simulation(path: &PathBuf) -> (Scene, Simulation) {
+    let (scene, model) = load(path);
+    let particles = insert(&scene).unwrap();
+    let sim = Simulation::new(&scene, model, &particles).unwrap();
+    (scene, sim)
+}
+
+pub fn run_steps(sim: &mut Simulation, n: u64) {
+    for _ in 0..n {
+        sim.advance();
+    }
+}

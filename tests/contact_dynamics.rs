@@ -1,0 +1,115 @@
+//! Two-particle contact histories integrated by the engine, against the analytic solutions.
+
+mod common;
+
+use approx::assert_relative_eq;
+use cemdem::physics::contact::overlap_history;
+use common::{csv, run_steps, simulation, write_scene};
+
+/// Two particles on the x axis with surface gap `gap` [m], the second approaching at `v` [m/s].
+fn pair_scene(tag: &str, r1: f64, r2: f64, gap: f64, forces: &str, extra: &str) -> std::path::PathBuf {
+    let (x1, z) = (50e-6, 50e-6);
+    let rows = [([x1, 50e-6, z], r1, 1), ([x1 + r1 + r2 + gap, 50e-6, z], r2, 1)];
+    write_scene(
+        tag,
+        &format!(
+            "[box]\nsize_um = [200.0, 100.0, 100.0]\n[start]\ncsv = \"start.csv\"\n[forces]\n{forces}\n{extra}\n[time]\nduration_s = 1.0\n[watchdog]\nmax_overlap_over_rmin = 0.9\nmax_speed_m_per_s = 10.0\n"
+        ),
+        Some(&csv(&rows)),
+    )
+}
+
+const NO_BODY_FORCES: &str = "gravity = false\ndrag = false";
+
+/// Overlap history under the constant in-contact adhesion against Eq 23, at three time steps.
+#[test]
+fn adhesive_overlap_follows_eq_23_and_settles_at_a_quarter_radius() {
+    let r = 0.8e-6;
+    let mut errors = Vec::new();
+    for c in [20.0, 40.0, 80.0] {
+        let path = pair_scene("eq23", r, r, 0.0, NO_BODY_FORCES, "");
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("duration_s = 1.0", &format!("duration_s = 1.0\nsafety_factor = {c}"));
+        std::fs::write(&path, text).unwrap();
+        let (_, mut sim) = simulation(&path);
+        let inter = sim.model.contact(0, 0, r, r).unwrap();
+        let law = inter.adhesion.unwrap();
+        let tc = inter.contact.collision_time(inter.effective_mass);
+        let dt = sim.model.dt;
+        let mut worst: f64 = 0.0;
+        let horizon = (3.0 * tc / dt).round() as u64;
+        for _ in 0..horizon {
+            sim.advance();
+            let p = sim.frame().position;
+            let overlap = 2.0 * r - (p[1][0] - p[0][0]);
+            let exact = overlap_history(&inter.contact, inter.effective_mass, law.in_contact(), 0.0, sim.time);
+            worst = worst.max((overlap - exact).abs());
+        }
+        errors.push(worst);
+        // Long after: the equilibrium overlap delta_eq = F_adh / k = R_min / 4 (Eq 19, 25).
+        run_steps(&mut sim, (40.0 * tc / dt) as u64);
+        let p = sim.frame().position;
+        let overlap = 2.0 * r - (p[1][0] - p[0][0]);
+        assert_relative_eq!(overlap, law.in_contact() / inter.contact.stiffness, max_relative = 1e-6);
+        assert_relative_eq!(overlap, r / 4.0, max_relative = 1e-4);
+    }
+    // Velocity Verlet with the predicted velocity in the damping is second order: halving dt
+    // quarters the error.
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        eprintln!("max overlap error {:.3e} m -> {:.3e} m: observed order {order:.3}", w[0], w[1]);
+        assert!(order > 1.8, "errors {errors:?}: observed order {order}");
+    }
+    assert!(errors[2] < 0.01 * r / 4.0, "errors {errors:?}");
+}
+
+/// Without adhesion, the rebound speed and the contact duration match e and t_c (Eq 24, 27).
+#[test]
+fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
+    for (ratio, e) in [(1.0, 0.5), (2.0, 0.5), (10.0, 0.5), (1.0, 0.01), (10.0, 0.01)] {
+        let (r1, r2) = (1e-6, 1e-6 * ratio);
+        let v = 1e-3;
+        let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
+        let path = pair_scene("restitution", r1, r2, 1e-9, &forces, &format!("[contact]\nrestitution = {e}"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("duration_s = 1.0", "duration_s = 1.0\nsafety_factor = 400.0");
+        std::fs::write(&path, text).unwrap();
+        let (_, mut sim) = simulation(&path);
+        let inter = sim.model.contact(0, 0, r1, r2).unwrap();
+        let tc = inter.contact.collision_time(inter.effective_mass);
+        let idx = |sim: &cemdem::engine::Simulation, id: u32| sim.state.id.iter().position(|&i| i == id).unwrap();
+        let i1 = idx(&sim, 1);
+        sim.state.velocity[i1].x = -v;
+        let (mut start, mut end, mut v_after) = (None, None, 0.0);
+        let mut was_touching = false;
+        for _ in 0..(3.0 * tc / sim.model.dt) as u64 + 1000 {
+            sim.advance();
+            let (a, b) = (idx(&sim, 0), idx(&sim, 1));
+            let gap = sim.state.position[b].x - sim.state.position[a].x - r1 - r2;
+            let touching = gap < 0.0;
+            if touching && !was_touching {
+                start = Some(sim.time);
+            }
+            if !touching && was_touching {
+                end = Some(sim.time);
+                v_after = sim.state.velocity[b].x - sim.state.velocity[a].x;
+                break;
+            }
+            was_touching = touching;
+        }
+        let duration = end.unwrap() - start.unwrap();
+        let dt = sim.model.dt;
+        eprintln!(
+            "radius ratio {ratio}, e {e}: duration / t_c = {:.5}, measured e = {:.5}",
+            duration / tc,
+            v_after / v
+        );
+        assert!(
+            (duration - tc).abs() <= 0.001 * tc + dt,
+            "ratio {ratio}, e {e}: contact lasted {duration:e} s, t_c = {tc:e} s"
+        );
+        assert_relative_eq!(v_after / v, e, max_relative = 0.01);
+    }
+}

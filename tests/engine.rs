@@ -1,0 +1,240 @@
+//! The engine on hard cases, determinism across thread counts, insertion and bad scenes.
+
+mod common;
+
+use cemdem::engine::watchdog::{self, largest_overlap};
+use cemdem::frame::Frame;
+use cemdem::model::Model;
+use cemdem::scene::Scene;
+use cemdem::scene::insertion::{distance, insert};
+use common::{csv, run_steps, simulation, write_scene};
+
+const ADHESIVE_BED: &str = r#"
+seed = 3
+[box]
+size_um = [30.0, 30.0, 40.0]
+[[particles]]
+material = "clinker"
+count = 60
+radius = { distribution = "uniform", min_um = 1.5, max_um = 3.0 }
+[[particles]]
+material = "limestone"
+count = 10
+radius = { distribution = "uniform", min_um = 1.5, max_um = 2.5 }
+[time]
+duration_s = 1.0
+"#;
+
+fn frame_with_threads(threads: usize, steps: u64) -> Frame {
+    let path = write_scene("determinism", ADHESIVE_BED, None);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let (_, mut sim) = simulation(&path);
+        run_steps(&mut sim, steps);
+        sim.frame()
+    })
+}
+
+#[test]
+fn trajectories_are_bit_identical_for_one_two_and_three_threads() {
+    let one = frame_with_threads(1, 3000);
+    assert!(one.contacts.iter().any(|c| c.adhesion > 0.0), "the scene must exercise adhesion");
+    for threads in [2, 3] {
+        let other = frame_with_threads(threads, 3000);
+        assert_eq!(one, other, "{threads} threads differ from 1");
+    }
+}
+
+#[test]
+fn insertion_keeps_the_minimum_separation_for_every_pair_and_wall() {
+    let path = write_scene(
+        "insertion",
+        &ADHESIVE_BED.replace("count = 60", "count = 400").replace("[30.0, 30.0, 40.0]", "[40.0, 40.0, 80.0]"),
+        None,
+    );
+    let scene = Scene::load(&path).unwrap();
+    let ps = insert(&scene).unwrap();
+    assert_eq!(ps.len(), 410);
+    for (i, a) in ps.iter().enumerate() {
+        for b in &ps[i + 1..] {
+            let gap = distance(a.position, b.position, false, scene.box_size) - a.radius - b.radius;
+            assert!(gap >= 10e-9 * (1.0 - 1e-9), "gap {gap:e} m below 10 nm");
+        }
+        for ax in 0..3 {
+            assert!(a.position[ax] - a.radius >= 10e-9 * (1.0 - 1e-9));
+            assert!(scene.box_size[ax] - a.position[ax] - a.radius >= 10e-9 * (1.0 - 1e-9));
+        }
+    }
+}
+
+#[test]
+fn an_overfull_region_is_refused_clearly() {
+    let path = write_scene("overfull", &ADHESIVE_BED.replace("count = 60", "count = 5000"), None);
+    let scene = Scene::load(&path).unwrap();
+    let err = insert(&scene).unwrap_err().to_string();
+    assert!(err.contains("cannot hold the particles"), "{err}");
+}
+
+fn scene_error(body: &str, csv_text: Option<&str>) -> String {
+    let path = write_scene("bad", body, csv_text);
+    match Scene::load(&path) {
+        Err(e) => e.to_string(),
+        Ok(scene) => Model::new(&scene).err().map(|e| e.to_string()).unwrap_or_else(|| "accepted".into()),
+    }
+}
+
+#[test]
+fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
+    let cases: [(String, &str); 8] = [
+        (ADHESIVE_BED.replace("seed = 3", "seed = 3\ncolour = \"red\""), "unknown field `colour`"),
+        (ADHESIVE_BED.replace("count = 60", "count = -5"), "particles[1].count: must be >= 0"),
+        (
+            ADHESIVE_BED.replace("min_um = 1.5, max_um = 3.0", "min_um = -1.5, max_um = 3.0"),
+            "particles[1].radius: need 0 < min_um",
+        ),
+        (
+            ADHESIVE_BED.replace("material = \"limestone\"", "material = \"basalt\""),
+            "unknown material 'basalt'; known: clinker, limestone, quartz",
+        ),
+        (
+            ADHESIVE_BED.replace("[30.0, 30.0, 40.0]", "[30.0, -30.0, 40.0]"),
+            "box.size_um[1]: must be a finite number > 0",
+        ),
+        (ADHESIVE_BED.replace("duration_s = 1.0", ""), "missing field `duration_s`"),
+        (
+            ADHESIVE_BED.replace("duration_s = 1.0", "duration_s = 1.0\ndt_s = 1e-3"),
+            "time.dt_s = 1e-3 s exceeds the stable limit",
+        ),
+        (
+            ADHESIVE_BED.replace("[box]", "[contact]\nrestitution = 1.5\n[box]"),
+            "contact.restitution: must be in (0, 1]",
+        ),
+    ];
+    for (body, expected) in &cases {
+        let err = scene_error(body, None);
+        assert!(err.contains("scene.toml"), "no file name in: {err}");
+        assert!(err.contains(expected), "expected '{expected}' in: {err}");
+    }
+    let mut bad_eps = common::FLUID_AND_MATERIALS.to_string();
+    bad_eps = bad_eps.replacen("permittivity = 3.80", "permittivity = 0.5", 1);
+    let dir = common::temp_dir("bad-eps");
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, format!("{ADHESIVE_BED}\n{bad_eps}")).unwrap();
+    let err = Scene::load(&path).unwrap_err().to_string();
+    assert!(err.contains("material[1].permittivity (clinker): must be a finite number >= 1"), "{err}");
+    let err = scene_error(
+        &ADHESIVE_BED.replace("[box]", "[start]\ncsv = \"start.csv\"\n[box]"),
+        Some("x_m,y_m,z_m,radius_m,material\n1e-6,1e-6,1e-6,-2e-6,1\n"),
+    );
+    assert!(err.contains("line 2: radius_m must be > 0"), "{err}");
+}
+
+#[test]
+fn dt_above_the_limit_runs_only_when_forced() {
+    let forced = ADHESIVE_BED.replace("duration_s = 1.0", "duration_s = 1.0\ndt_s = 1e-3\nallow_unstable_dt = true");
+    assert_eq!(scene_error(&forced, None), "accepted");
+}
+
+/// The smallest pair of the paper at the largest allowed dt. Started touching, the overlap
+/// stays bounded by R_min / 4; started 5 nm apart, the pair stops at the outer edge of the
+/// double-layer barrier (about 1.12 nm) and rests there without blowing up.
+#[test]
+fn smallest_paper_pair_at_the_stability_limit_stays_bounded() {
+    let r = 0.8e-6;
+    for (start_gap, in_contact) in [(-1e-12, true), (5e-9, false)] {
+        let rows = [([20e-6, 20e-6, 20e-6], r, 1), ([20e-6 + 2.0 * r + start_gap, 20e-6, 20e-6], r, 1)];
+        let path = write_scene(
+            "smallest",
+            "[box]\nsize_um = [40.0, 40.0, 40.0]\n[start]\ncsv = \"start.csv\"\n[forces]\ngravity = false\n[time]\nduration_s = 1.0\n",
+            Some(&csv(&rows)),
+        );
+        let (scene, mut sim) = simulation(&path);
+        let tc = sim.model.critical.collision_time;
+        let mut worst: f64 = 0.0;
+        for _ in 0..(200.0 * tc / sim.model.dt) as u64 {
+            sim.advance();
+            worst = worst.max(largest_overlap(&sim).0);
+        }
+        watchdog::check(&sim, &scene.spec.watchdog).unwrap();
+        let gap = sim.frame().contacts[0].gap;
+        if in_contact {
+            assert!(worst > 0.24 && worst < 0.26, "largest overlap {worst} R_min");
+            assert!((-gap / r - 0.25).abs() < 1e-3, "rests at {} R_min", -gap / r);
+        } else {
+            assert_eq!(worst, 0.0);
+            assert!((gap - 1.12e-9).abs() < 0.02e-9, "rests at a gap of {gap:e} m");
+            assert!(sim.frame().max_speed() < 1e-9);
+        }
+    }
+}
+
+/// A 10:1 pair and a fast particle onto a settled bed: both stay clean.
+#[test]
+fn ten_to_one_pair_and_fast_impact_stay_bounded() {
+    let rows = [([20e-6, 20e-6, 7.5e-6], 7.5e-6, 1), ([20e-6, 20e-6, 15.0e-6 + 0.75e-6 + 20e-9], 0.75e-6, 1)];
+    let path = write_scene(
+        "ten-to-one",
+        "[box]\nsize_um = [40.0, 40.0, 60.0]\n[start]\ncsv = \"start.csv\"\n[time]\nduration_s = 1.0\n",
+        Some(&csv(&rows)),
+    );
+    let (scene, mut sim) = simulation(&path);
+    run_steps(&mut sim, 20000);
+    watchdog::check(&sim, &scene.spec.watchdog).unwrap();
+    let (ratio, _, _) = largest_overlap(&sim);
+    assert!(ratio < 0.27, "10:1 overlap {ratio} R_min");
+
+    // Drop a particle at 10 mm/s, about 50 times its settling speed, onto a settled bed.
+    let path = write_scene("impact", ADHESIVE_BED, None);
+    let (scene, mut sim) = simulation(&path);
+    run_steps(&mut sim, 60000);
+    let top =
+        (0..sim.state.len()).max_by(|&a, &b| sim.state.position[a].z.total_cmp(&sim.state.position[b].z)).unwrap();
+    sim.state.velocity[top].z = -1e-2;
+    run_steps(&mut sim, 20000);
+    watchdog::check(&sim, &scene.spec.watchdog).unwrap();
+}
+
+/// A particle inserted overlapping another is pushed out, not blown up.
+#[test]
+fn a_particle_inserted_overlapping_is_pushed_apart_cleanly() {
+    let r = 2e-6;
+    let rows = [([20e-6, 20e-6, 20e-6], r, 1), ([20e-6 + 1.7 * r, 20e-6, 20e-6], r, 1)];
+    let path = write_scene(
+        "overlapping",
+        "[box]\nsize_um = [40.0, 40.0, 40.0]\n[start]\ncsv = \"start.csv\"\n[forces]\ngravity = false\n[time]\nduration_s = 1.0\n",
+        Some(&csv(&rows)),
+    );
+    let (scene, mut sim) = simulation(&path);
+    assert!(largest_overlap(&sim).0 > 0.29);
+    run_steps(&mut sim, 20000);
+    watchdog::check(&sim, &scene.spec.watchdog).unwrap();
+    assert!((largest_overlap(&sim).0 - 0.25).abs() < 0.01, "relaxes to R/4, got {}", largest_overlap(&sim).0);
+}
+
+/// A column of equal spheres on the floor without adhesion comes to rest with the overlaps
+/// that carry the weight above: floor overlap n m g / k_wall, between spheres k m g / k.
+#[test]
+fn a_resting_column_reaches_static_equilibrium_with_the_right_overlaps() {
+    let (r, n) = (3e-6, 5);
+    let rows: Vec<_> = (0..n).map(|i| ([10e-6, 10e-6, r + 2.0 * r * i as f64 + 1e-9 * i as f64], r, 1)).collect();
+    let path = write_scene(
+        "column",
+        "[box]\nsize_um = [20.0, 20.0, 100.0]\n[start]\ncsv = \"start.csv\"\n[forces]\nvan_der_waals = false\ndouble_layer = false\n[contact]\nrestitution = 0.3\n[time]\nduration_s = 1.0\n",
+        Some(&csv(&rows)),
+    );
+    let (_, mut sim) = simulation(&path);
+    run_steps(&mut sim, 400_000);
+    let weight = -sim.model.body_force(0, r);
+    let k = sim.model.contact(0, 0, r, r).unwrap().contact.stiffness;
+    let k_wall = sim.model.wall_contact(0, r).unwrap().stiffness;
+    let f = sim.frame();
+    let mut z: Vec<f64> = f.position.iter().map(|p| p[2]).collect();
+    z.sort_by(f64::total_cmp);
+    let floor_overlap = r - z[0];
+    approx::assert_relative_eq!(floor_overlap, n as f64 * weight / k_wall, max_relative = 1e-6);
+    for i in 0..n - 1 {
+        let overlap = 2.0 * r - (z[i + 1] - z[i]);
+        approx::assert_relative_eq!(overlap, (n - 1 - i) as f64 * weight / k, max_relative = 1e-6);
+    }
+    assert!(f.max_speed() < 1e-12, "still moving at {:e} m/s", f.max_speed());
+}
