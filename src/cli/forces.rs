@@ -18,10 +18,10 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', required = true)]
     pair: Vec<String>,
     /// The two radii [um]: R1,R2.
-    #[arg(long, value_delimiter = ',', required = true, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
     radii: Vec<f64>,
     /// Surface gaps [nm]; negative is an overlap.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true,
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true,
           default_values_t = [-10.0, -1.0, 0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0])]
     distances_nm: Vec<f64>,
     /// CSV for plotting.

@@ -1,0 +1,383 @@
+//! Recordings: round trip, an independent reader, resume, interruption, Rerun, replay.
+
+mod common;
+
+use cemdem::frame::Frame;
+use cemdem::record::mcap_writer::McapRecorder;
+use cemdem::record::{FrameStats, Observer, RunEvent, reader};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+const SCENE: &str = r#"
+seed = 11
+[box]
+size_um = [30.0, 30.0, 40.0]
+[[particles]]
+material = "clinker"
+count = 50
+radius = { distribution = "uniform", min_um = 2.0, max_um = 3.5 }
+[[particles]]
+material = "quartz"
+count = 5
+radius = { distribution = "uniform", min_um = 3.0, max_um = 4.0 }
+[time]
+duration_s = 0.05
+[output]
+frame_interval_s = 0.0005
+"#;
+
+fn cemdem(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_cemdem")).args(args).output().expect("cemdem runs")
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "cemdem failed: {}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn frames(path: &Path) -> Vec<Frame> {
+    let mut all = Vec::new();
+    reader::read(path, |_, f| {
+        all.push(f);
+        ControlFlow::Continue(())
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    all
+}
+
+/// Keeps every frame a run hands to it, shared with the test.
+struct Capture(Arc<std::sync::Mutex<Vec<Arc<Frame>>>>);
+
+impl Observer for Capture {
+    fn frame(&mut self, frame: &Arc<Frame>, _: &FrameStats) -> anyhow::Result<()> {
+        self.0.lock().unwrap().push(frame.clone());
+        Ok(())
+    }
+    fn event(&mut self, _: &RunEvent) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_recording_decodes_back_to_the_simulated_state_exactly() {
+    let path = common::write_scene("roundtrip", SCENE, None);
+    let (scene, mut sim) = common::simulation(&path);
+    let out = path.with_file_name("run.mcap");
+    let header = cemdem::record::RunHeader {
+        scene_name: scene.name.clone(),
+        scene_file: "scene.toml".into(),
+        scene_source: scene.source.clone(),
+        attachments: vec![],
+        metadata: [("seed".to_string(), "11".to_string())].into(),
+        particles: sim.particles(),
+        material_names: scene.materials.iter().map(|m| m.name.clone()).collect(),
+        box_size: scene.box_size,
+    };
+    let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header).unwrap())];
+    let captured = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut capture: Vec<Box<dyn Observer>> = vec![Box::new(Capture(captured.clone()))];
+    let end = sim.step + 12000;
+    cemdem::runner::run(&mut sim, &scene, end, &mut archive, &mut capture, &AtomicBool::new(false), &mut |_| {})
+        .unwrap();
+    archive[0].finish().unwrap();
+    let live = captured.lock().unwrap().clone();
+    let recorded = frames(&out);
+    assert!(recorded.len() >= 3);
+    assert_eq!(recorded.len(), live.len());
+    for (a, b) in recorded.iter().zip(&live) {
+        assert_eq!(a, b.as_ref(), "frame at step {} differs", a.step);
+    }
+    assert!(recorded.last().unwrap().contacts.iter().any(|c| c.gap < 0.0));
+    let rec = reader::read(&out, |_, _| ControlFlow::Continue(())).unwrap();
+    assert_eq!(rec.scene().unwrap().1, scene.source);
+    assert_eq!(rec.metadata["seed"], "11");
+    assert_eq!(rec.particles, sim.particles());
+}
+
+#[test]
+fn the_python_mcap_reader_decodes_every_channel() {
+    let path = common::write_scene("python", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    let json: serde_json::Value = serde_json::from_str(&ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "1500",
+        "--quiet",
+        "--json",
+    ])))
+    .unwrap();
+    let py = Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py"))
+        .arg(&out)
+        .output()
+        .expect("python3 runs");
+    assert!(py.status.success(), "python reader failed: {}", String::from_utf8_lossy(&py.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    let last = frames(&out).pop().unwrap();
+    for topic in ["/particles", "/particle_table", "/contacts", "/stats", "/events"] {
+        assert!(s["topics"][topic].as_u64().unwrap() >= 1, "{topic} missing: {s}");
+    }
+    let xs: Vec<f64> = s["last"]["x"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(xs, last.position.iter().map(|p| p[0]).collect::<Vec<_>>());
+    let gaps: Vec<f64> = s["last"]["gap_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(gaps, last.contacts.iter().map(|c| c.gap).collect::<Vec<_>>());
+    assert_eq!(s["last"]["step"].as_u64().unwrap(), last.step);
+    assert_eq!(s["last"]["event"], "finished");
+    assert_eq!(s["attachments"][0]["text"].as_str().unwrap(), std::fs::read_to_string(&path).unwrap());
+    assert_eq!(s["metadata"]["cemdem.run"]["seed"], "11");
+    assert_eq!(json["recording"].as_str().unwrap(), out.to_str().unwrap());
+}
+
+#[test]
+fn resuming_reproduces_the_uninterrupted_run_bit_for_bit() {
+    let path = common::write_scene("resume", SCENE, None);
+    let dir = path.parent().unwrap();
+    let (full, half, rest) = (dir.join("full.mcap"), dir.join("half.mcap"), dir.join("rest.mcap"));
+    // The frame interval is 0.0005 s; the stable dt makes 1200 steps a whole number of frames.
+    let (scene, model) = common::load(&path);
+    let frame_every = cemdem::runner::Cadence::of(&scene, model.dt).frame_every;
+    let n = (600 / frame_every + 1) * frame_every;
+    ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        full.to_str().unwrap(),
+        "--steps",
+        &(2 * n).to_string(),
+        "--quiet",
+    ]));
+    ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        half.to_str().unwrap(),
+        "--steps",
+        &n.to_string(),
+        "--quiet",
+        "--threads",
+        "1",
+    ]));
+    ok(&cemdem(&[
+        "run",
+        "--resume",
+        half.to_str().unwrap(),
+        "--out",
+        rest.to_str().unwrap(),
+        "--steps",
+        &n.to_string(),
+        "--quiet",
+    ]));
+    let a = frames(&full).pop().unwrap();
+    let b = frames(&rest).pop().unwrap();
+    assert_eq!(a.step, 2 * n);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn recordings_are_never_overwritten() {
+    let path = common::write_scene("overwrite", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "10", "--quiet"]));
+    let before = std::fs::read(&out).unwrap();
+    let again = cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "10", "--quiet"]);
+    assert!(!again.status.success());
+    assert!(
+        String::from_utf8_lossy(&again.stderr).contains("exists already"),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_finished_readable_recording() {
+    let path = common::write_scene("sigint", &SCENE.replace("duration_s = 0.05", "duration_s = 100.0"), None);
+    let out = path.with_file_name("run.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .args(["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let rec = reader::read(&out, |_, _| ControlFlow::Continue(())).unwrap_or_else(|e| panic!("{e}"));
+    assert!(rec.frames >= 2);
+    assert_eq!(rec.end().unwrap().3, "interrupted (SIGINT)");
+    let py = Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
+}
+
+#[test]
+fn replay_of_a_fresh_recording_gives_the_live_summary() {
+    let path = common::write_scene("replay", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    let live: serde_json::Value = serde_json::from_str(&ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "3000",
+        "--quiet",
+        "--json",
+    ])))
+    .unwrap();
+    let replay: serde_json::Value =
+        serde_json::from_str(&ok(&cemdem(&["replay", out.to_str().unwrap(), "--json"]))).unwrap();
+    let levels = replay["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 7);
+    for (a, b) in live["packing"].as_array().unwrap().iter().zip(levels) {
+        for key in ["z_min_m", "z_max_m", "packing_density"] {
+            assert_eq!(a[key], b[key], "{key}");
+        }
+    }
+    assert_eq!(live["mean_coordination"], replay["mean_coordination"]);
+    assert_eq!(live["clusters"], replay["clusters"]);
+    assert_eq!(replay["particles"], 55);
+    for key in ["frame", "sim_time_s", "area_m2"] {
+        assert!(!replay[key].is_null(), "{key}");
+    }
+}
+
+#[test]
+fn a_truncated_recording_gives_a_clear_error_and_what_was_read() {
+    let path = common::write_scene("truncated", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "3000", "--quiet"]));
+    let bytes = std::fs::read(&out).unwrap();
+    let cut: PathBuf = path.with_file_name("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let r = cemdem(&["replay", cut.to_str().unwrap()]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("cut.mcap") && err.contains("complete frames before it"), "{err}");
+    let garbage = path.with_file_name("garbage.mcap");
+    std::fs::write(&garbage, b"not an mcap file at all").unwrap();
+    let r = cemdem(&["info", garbage.to_str().unwrap()]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("garbage.mcap"));
+}
+
+fn rerun_cli() -> Option<PathBuf> {
+    let out = Command::new("rerun").arg("--version").output().ok()?;
+    out.status.success().then(|| PathBuf::from("rerun"))
+}
+
+#[test]
+fn an_rrd_passes_rerun_verify_and_a_live_stream_reaches_a_real_receiver() {
+    let rerun = rerun_cli().expect("the rerun CLI (pip install rerun-sdk==0.36.3, tests/setup.sh) must be on PATH");
+    let path = common::write_scene("rerun", SCENE, None);
+    let rrd = path.with_file_name("run.rrd");
+    let out = path.with_file_name("run.mcap");
+    ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "1000",
+        "--quiet",
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]));
+    let verify = Command::new(&rerun).args(["rrd", "verify"]).arg(&rrd).output().unwrap();
+    assert!(
+        verify.status.success(),
+        "rerun rrd verify: {}{}",
+        String::from_utf8_lossy(&verify.stdout),
+        String::from_utf8_lossy(&verify.stderr)
+    );
+
+    let port = 19876 + (std::process::id() % 1000) as u16;
+    let mut receiver = Command::new(&rerun).args(["--test-receive", "--port", &port.to_string()]).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let out2 = path.with_file_name("run2.mcap");
+    ok(&cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+        "--steps",
+        "1000",
+        "--quiet",
+        "--connect",
+        &format!("rerun+http://127.0.0.1:{port}/proxy"),
+    ]));
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = receiver.try_wait().unwrap() {
+            break s;
+        }
+        if std::time::Instant::now() > deadline {
+            receiver.kill().unwrap();
+            panic!("rerun --test-receive got nothing within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    assert!(status.success());
+}
+
+#[test]
+fn forces_json_has_exactly_the_documented_keys() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml");
+    let v: serde_json::Value = serde_json::from_str(&ok(&cemdem(&[
+        "forces",
+        scene,
+        "--pair",
+        "clinker,1",
+        "--radii",
+        "0.8,0.8",
+        "--distances-nm",
+        "-1,0,1,10",
+        "--json",
+    ])))
+    .unwrap();
+    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort();
+    assert_eq!(
+        keys,
+        [
+            "collision_time_s",
+            "cutoff_m",
+            "damping_kg_per_s",
+            "dt_stable_s",
+            "hamaker_j",
+            "kappa_per_m",
+            "pair",
+            "radii_m",
+            "rows",
+            "stiffness_n_per_m"
+        ]
+    );
+    assert_eq!(v["pair"], serde_json::json!(["clinker", "clinker"]));
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let mut row_keys: Vec<&str> = rows[0].as_object().unwrap().keys().map(String::as_str).collect();
+    row_keys.sort();
+    assert_eq!(row_keys, ["d_m", "f_adh_n", "f_edl_n", "f_vdw_n"]);
+    // In overlap the applied force is held at its contact value.
+    assert_eq!(rows[0]["f_adh_n"], rows[1]["f_adh_n"]);
+    let bad = cemdem(&["forces", scene, "--pair", "clinker,basalt", "--radii", "0.8,0.8"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown material 'basalt'"));
+    let bad = cemdem(&["forces", scene, "--pair", "clinker,clinker", "--radii", "-0.8,0.8"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--radii: both radii must be > 0"));
+}
