@@ -21,6 +21,8 @@ enum Command {
     Replay(cli::replay::Args),
     /// Describe what a recording holds.
     Info(cli::info::Args),
+    /// Measure throughput, time per stage and memory on a scene.
+    Bench(cli::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +31,7 @@ fn main() -> ExitCode {
         Command::Run(a) => cli::run::main(a),
         Command::Replay(a) => cli::replay::main(a),
         Command::Info(a) => cli::info::main(a),
+        Command::Bench(a) => cli::bench::main(a),
     };
     match result {
         Ok(code) => code,

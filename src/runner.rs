@@ -41,6 +41,8 @@ pub struct Outcome {
     pub wall_seconds: f64,
     pub final_frame: Arc<Frame>,
     pub largest_overlap_over_rmin: f64,
+    /// Wall time spent making frames and handing them to observers [s].
+    pub recording_seconds: f64,
 }
 
 pub struct Cadence {
@@ -96,12 +98,14 @@ pub fn run(
     let levels = scene.spec.output.levels;
     let started = Instant::now();
     let first_step = sim.step;
+    let recording_seconds = std::cell::Cell::new(0.0);
     let emit = |sim: &mut Simulation,
                 to_archive: bool,
                 to_live: bool,
                 archive: &mut [Box<dyn Observer>],
                 live: &mut [Box<dyn Observer>]|
      -> anyhow::Result<Arc<Frame>> {
+        let t0 = Instant::now();
         let frame = Arc::new(sim.frame());
         let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
         if to_archive {
@@ -112,6 +116,7 @@ pub fn run(
         if to_live {
             live.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
         }
+        recording_seconds.set(recording_seconds.get() + t0.elapsed().as_secs_f64());
         Ok(frame)
     };
     let event = |kind,
@@ -192,5 +197,6 @@ pub fn run(
         wall_seconds: started.elapsed().as_secs_f64(),
         final_frame: last,
         largest_overlap_over_rmin: largest.max(watchdog::largest_overlap(sim).0),
+        recording_seconds: recording_seconds.get(),
     })
 }

@@ -1,6 +1,9 @@
-//! Force evaluation in two passes so that the result does not depend on the thread count:
-//! each pair's force is computed once into its own slot (in parallel), then each particle
-//! sums its slots in the fixed order of the neighbour list, with body, drag and wall forces.
+//! Force evaluation whose result does not depend on the thread count. Each particle's force
+//! is its body, drag and wall forces, then its pair forces added in pair-index order. On one
+//! thread that order comes from a plain scatter over the half list; on several, each pair's
+//! force goes to its own slot (in parallel) and each particle gathers its slots through the
+//! incidence list, which holds them in the same pair-index order, so the sums are the same
+//! floating-point operations in the same order, bit for bit.
 
 use super::domain::Domain;
 use super::neighbours::NeighbourList;
@@ -16,28 +19,51 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
     let (a, b) = (list.first[k] as usize, list.second[k] as usize);
     let p = &list.params[k];
     let d = domain.separation(state.position[a], state.position[b]);
-    let r2 = d.length_squared();
-    let reach = p.radius_sum + p.cutoff;
-    if r2 >= reach * reach {
-        return DVec3::ZERO;
-    }
-    let r = r2.sqrt();
-    let normal = d / r;
+    let r = d.length();
     let gap = r - p.radius_sum;
-    let repulsion = if gap < 0.0 {
-        let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(normal);
-        p.stiffness * -gap + p.damping * approach - p.adhesion_in_contact
-    } else {
-        match &list.laws[k] {
-            Some(law) => -law.adhesion(gap),
-            None => 0.0,
+    // Half the pairs of a dense bed touch: a select, not a branch, keeps the loop from
+    // mispredicting on every other pair.
+    let normal = d / r;
+    let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(normal);
+    let contact = p.stiffness * -gap + p.damping * approach - p.adhesion_in_contact;
+    let mut repulsion = if gap < 0.0 { contact } else { 0.0 };
+    if gap >= 0.0 && gap < p.cutoff {
+        if let Some(law) = &list.laws[k] {
+            repulsion = -law.adhesion(gap);
         }
-    };
+    }
     -repulsion * normal
+}
+
+/// Body, drag and wall forces on particle `i` [N].
+#[inline(always)]
+fn own_force(state: &State, domain: &Domain, i: usize) -> DVec3 {
+    let v = state.predicted_velocity[i];
+    DVec3::new(0.0, 0.0, state.body_force[i]) - state.drag[i] * v
+        + domain.wall_force(state.position[i], v, state.radius[i], state.wall_stiffness[i], state.wall_damping[i])
 }
 
 /// Evaluates every force into `state.force`, using `pair_slots` as scratch.
 pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
+    if rayon::current_num_threads() == 1 {
+        let mut force = std::mem::take(&mut state.force);
+        for (i, f) in force.iter_mut().enumerate() {
+            *f = own_force(state, domain, i);
+        }
+        // The first particle's sum stays in a register across its run of pairs, instead of
+        // a store and reload per pair; the additions are the same, in the same order.
+        for a in 0..force.len() {
+            let mut sum = force[a];
+            for k in list.first_start[a] as usize..list.first_start[a + 1] as usize {
+                let s = pair_force(state, list, domain, k);
+                sum += s;
+                force[list.second[k] as usize] -= s;
+            }
+            force[a] = sum;
+        }
+        state.force = force;
+        return;
+    }
     pair_slots.resize(list.len(), DVec3::ZERO);
     {
         let st: &State = state;
@@ -46,24 +72,15 @@ pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_s
         });
     }
     let slots: &[DVec3] = pair_slots;
-    let State {
-        position,
-        predicted_velocity: velocity,
-        force,
-        radius,
-        drag,
-        body_force,
-        wall_stiffness,
-        wall_damping,
-        ..
-    } = state;
+    let mut force = std::mem::take(&mut state.force);
+    let st: &State = state;
     force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
-        let mut total = DVec3::new(0.0, 0.0, body_force[i]) - drag[i] * velocity[i];
-        total += domain.wall_force(position[i], velocity[i], radius[i], wall_stiffness[i], wall_damping[i]);
+        let mut total = own_force(st, domain, i);
         for &e in &list.incident[list.start[i] as usize..list.start[i + 1] as usize] {
             let s = slots[(e >> 1) as usize];
             if e & 1 == 0 { total += s } else { total -= s }
         }
         *f = total;
     });
+    state.force = force;
 }

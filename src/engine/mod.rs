@@ -16,6 +16,15 @@ use domain::Domain;
 use glam::DVec3;
 use neighbours::NeighbourList;
 use state::State;
+use std::time::Instant;
+
+/// Wall time spent in each stage of the step [s], for benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    pub neighbours: f64,
+    pub forces: f64,
+    pub integration: f64,
+}
 
 pub struct Simulation {
     pub model: Model,
@@ -26,6 +35,7 @@ pub struct Simulation {
     pub step: u64,
     /// Simulated time [s]; step * dt, kept as a product so that it does not drift.
     pub time: f64,
+    pub stage_times: StageTimes,
 }
 
 impl Simulation {
@@ -47,6 +57,7 @@ impl Simulation {
             pair_slots: Vec::new(),
             step: 0,
             time: 0.0,
+            stage_times: StageTimes::default(),
         };
         sim.refresh();
         forces::evaluate(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
@@ -83,14 +94,38 @@ impl Simulation {
     /// Advances one time step.
     pub fn advance(&mut self) {
         let dt = self.model.dt;
+        let t0 = Instant::now();
         integrate::kick_drift(&mut self.state, &self.domain, dt);
+        let t1 = Instant::now();
         if self.neighbours.is_stale(&self.state) {
             self.refresh();
         }
+        let t2 = Instant::now();
         forces::evaluate(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
+        let t3 = Instant::now();
         integrate::kick(&mut self.state, dt);
+        let t4 = Instant::now();
+        let st = &mut self.stage_times;
+        st.integration += (t1 - t0).as_secs_f64() + (t4 - t3).as_secs_f64();
+        st.neighbours += (t2 - t1).as_secs_f64();
+        st.forces += (t3 - t2).as_secs_f64();
         self.step += 1;
         self.time = self.step as f64 * dt;
+    }
+
+    /// Bytes the engine holds for its particles and neighbour list.
+    pub fn memory_bytes(&self) -> usize {
+        let st = &self.state;
+        let per_particle = 4 * std::mem::size_of::<DVec3>() + 6 * std::mem::size_of::<f64>() + 6;
+        let list = &self.neighbours;
+        st.len() * per_particle
+            + list.len()
+                * (8 + std::mem::size_of::<neighbours::PairParams>()
+                    + std::mem::size_of::<Option<crate::physics::adhesion::Adhesion>>()
+                    + 8
+                    + std::mem::size_of::<DVec3>())
+            + list.start.len() * 4
+            + st.len() * std::mem::size_of::<DVec3>()
     }
 
     pub fn particles(&self) -> Particles {

@@ -34,6 +34,8 @@ pub struct NeighbourList {
     /// Pairs touching each particle: `incident[start[p]..start[p + 1]]`, each a pair index
     /// shifted left by one, low bit set when the particle is the pair's second.
     pub start: Vec<u32>,
+    /// Pairs whose first particle is p: `first_start[p]..first_start[p + 1]` (the list is sorted by first).
+    pub first_start: Vec<u32>,
     pub incident: Vec<u32>,
     /// Positions at the last build [m].
     reference: Vec<DVec3>,
@@ -137,12 +139,15 @@ impl NeighbourList {
             .collect();
         self.first.clear();
         self.second.clear();
+        self.first_start.clear();
         for (a, list) in neighbours.iter().enumerate() {
+            self.first_start.push(self.first.len() as u32);
             for &b in list {
                 self.first.push(a as u32);
                 self.second.push(b);
             }
         }
+        self.first_start.push(self.first.len() as u32);
         let (params, laws): (Vec<PairParams>, Vec<Option<Adhesion>>) = self
             .first
             .par_iter()

@@ -1,0 +1,149 @@
+//! `cemdem bench`: throughput, time per stage and memory of a scene, recording included.
+
+use anyhow::Result;
+use cemdem::engine::Simulation;
+use cemdem::model::Model;
+use cemdem::record::mcap_writer::McapRecorder;
+use cemdem::record::{Observer, RunHeader};
+use cemdem::runner;
+use cemdem::scene::Scene;
+use cemdem::scene::insertion::insert;
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML).
+    scene: PathBuf,
+    /// Steps to time.
+    #[arg(long, default_value_t = 5000)]
+    steps: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Time without the MCAP recording.
+    #[arg(long)]
+    no_record: bool,
+    /// Write the final positions as CSV (id,x_m,y_m,z_m), for comparing with another code.
+    #[arg(long)]
+    dump: Option<PathBuf>,
+    /// One JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Peak resident memory of this process [bytes], from /proc.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
+}
+
+pub fn main(args: Args) -> Result<ExitCode> {
+    let scene = Scene::load(&args.scene)?;
+    let model = Model::new(&scene)?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
+    let seeded = insert(&scene)?;
+    let mut sim = pool.install(|| Simulation::new(&scene, model, &seeded))?;
+    let out = std::env::temp_dir().join(format!("cemdem-bench-{}.mcap", std::process::id()));
+    let mut archive: Vec<Box<dyn Observer>> = Vec::new();
+    if !args.no_record {
+        let header = RunHeader {
+            scene_name: scene.name.clone(),
+            scene_file: "scene.toml".into(),
+            scene_source: scene.source.clone(),
+            attachments: Vec::new(),
+            metadata: BTreeMap::new(),
+            particles: sim.particles(),
+            material_names: scene.materials.iter().map(|m| m.name.clone()).collect(),
+            box_size: scene.box_size,
+        };
+        archive.push(Box::new(McapRecorder::create(&out, &header)?));
+    }
+    let end = sim.step + args.steps;
+    let stop = AtomicBool::new(false);
+    let outcome = pool.install(|| runner::run(&mut sim, &scene, end, &mut archive, &mut [], &stop, &mut |_| {}))?;
+    for o in &mut archive {
+        o.finish()?;
+    }
+    let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    let _ = std::fs::remove_file(&out);
+    let n = sim.state.len() as f64;
+    let steps = outcome.steps as f64;
+    let t = sim.stage_times;
+    let per_step_us = |s: f64| 1e6 * s / steps;
+    let frames = 1 + outcome.steps / runner::Cadence::of(&scene, sim.model.dt).frame_every;
+    let final_frame = &outcome.final_frame;
+    if let Some(path) = &args.dump {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+        writeln!(f, "id,x_m,y_m,z_m")?;
+        for (i, p) in final_frame.position.iter().enumerate() {
+            writeln!(f, "{i},{:.17e},{:.17e},{:.17e}", p[0], p[1], p[2])?;
+        }
+    }
+    let report = json!({
+        "scene": scene.name,
+        "particles": sim.state.len(),
+        "steps": outcome.steps,
+        "threads": args.threads,
+        "recording": !args.no_record,
+        "wall_time_s": outcome.wall_seconds,
+        "particle_steps_per_s": n * steps / outcome.wall_seconds,
+        "us_per_step": {
+            "neighbours": per_step_us(t.neighbours),
+            "forces": per_step_us(t.forces),
+            "integration": per_step_us(t.integration),
+            "recording": per_step_us(outcome.recording_seconds),
+            "total": per_step_us(outcome.wall_seconds),
+        },
+        "neighbour_builds": sim.neighbours.builds,
+        "pairs_per_particle": sim.neighbours.len() as f64 / n,
+        "engine_bytes_per_particle": sim.memory_bytes() as f64 / n,
+        "peak_rss_bytes_per_particle": peak_rss().map(|b| b as f64 / n),
+        "recording_bytes": bytes,
+        "recording_bytes_per_frame": bytes as f64 / frames as f64,
+        "kinetic_energy_j": final_frame.kinetic_energy(&sim.particles()),
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "bench {}: {} particles, {} steps on {} thread(s){}",
+            scene.name,
+            sim.state.len(),
+            outcome.steps,
+            args.threads,
+            if args.no_record { ", no recording" } else { "" }
+        );
+        println!(
+            "  throughput        {:.4e} particle-steps/s ({:.1} steps/s)",
+            n * steps / outcome.wall_seconds,
+            steps / outcome.wall_seconds
+        );
+        println!(
+            "  per step          neighbours {:.2} us, forces {:.2} us, integration {:.2} us, recording {:.2} us; total {:.2} us",
+            per_step_us(t.neighbours),
+            per_step_us(t.forces),
+            per_step_us(t.integration),
+            per_step_us(outcome.recording_seconds),
+            per_step_us(outcome.wall_seconds)
+        );
+        println!(
+            "  neighbour list    {} builds, {:.2} pairs per particle",
+            sim.neighbours.builds,
+            sim.neighbours.len() as f64 / n
+        );
+        println!(
+            "  memory            {:.0} engine bytes per particle; peak RSS {:.0} bytes per particle",
+            sim.memory_bytes() as f64 / n,
+            peak_rss().map_or(f64::NAN, |b| b as f64 / n)
+        );
+        println!("  recording         {} bytes, {:.0} per frame", bytes, bytes as f64 / frames as f64);
+        println!("  kinetic energy    {:.6e} J", final_frame.kinetic_energy(&sim.particles()));
+    }
+    Ok(ExitCode::SUCCESS)
+}
