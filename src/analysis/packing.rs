@@ -150,7 +150,9 @@ fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [L
         return;
     }
     let (ma, mb) = (particles.material[a] as usize, particles.material[b] as usize);
-    for lev in out.iter_mut() {
+    let (ra, rb) = (particles.radius[a], particles.radius[b]);
+    let (lo, hi) = ((pa[2] - ra).max(pb[2] - rb), (pa[2] + ra).min(pb[2] + rb));
+    for lev in out.iter_mut().filter(|l| l.z_max_m > lo && l.z_min_m < hi) {
         let v = lens_in_slab(pa, particles.radius[a], pb, particles.radius[b], lev.z_min_m, lev.z_max_m);
         lev.by_material[ma] -= 0.5 * v;
         lev.by_material[mb] -= 0.5 * v;

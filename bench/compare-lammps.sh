@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# Runs LAMMPS (Debian package `lammps`) and cemdem on the same settled bed of 7,200 spheres
+# (../shared/bench), one thread or process each and then two, checks that they end in the
+# same state, and prints both throughputs and their ratio.
+#
+#   bash bench/compare-lammps.sh [steps]        (default 5000, as in.bench)
+#
+# Needs: lmp (apt-get install lammps), mpirun for the two-process LAMMPS run, and a release
+# build of cemdem (cargo build --release).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+steps=${1:-5000}
+shared=../shared/bench
+cemdem=./target/release/cemdem
+[ -x "$cemdem" ] || cargo build --release
+command -v lmp >/dev/null || { echo "lmp not found: apt-get install -y lammps" >&2; exit 1; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cp "$shared/lammps/bed.data" "$shared/lammps/in.bench" "$work/"
+cat > "$work/in.compare" <<'LMP'
+include in.bench
+write_dump all custom final.dump id x y z modify sort id format float %.17g
+LMP
+
+lammps() { # drag procs -> "particle_steps_per_s kinetic_energy_j"
+  local drag=$1 procs=$2 launcher=()
+  if [ "$procs" -gt 1 ]; then launcher=(mpirun --allow-run-as-root --oversubscribe -np "$procs"); fi
+  (cd "$work" && "${launcher[@]}" lmp -in in.compare -var drag "$drag" -var nsteps "$steps" -log none -screen lammps.out >/dev/null 2>&1 || true)
+  python3 - "$work/lammps.out" <<'PY'
+import re, sys
+text = open(sys.argv[1]).read()
+m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
+if not m:
+    sys.exit("LAMMPS did not finish:\n" + text[-2000:])
+t, steps, atoms = float(m.group(1)), int(m.group(3)), int(m.group(4))
+rows = [l.split() for l in text.splitlines() if re.match(r"^\s+\d+\s+[0-9.eE+-]+\s+[0-9.eE+-]+\s*$", l)]
+ke = float(rows[-1][1]) * 1e-15  # micro units: pg um^2 / us^2 = 1e-15 J
+print(atoms * steps / t, ke)
+PY
+}
+
+cemdem_run() { # threads -> "particle_steps_per_s kinetic_energy_j"
+  "$cemdem" bench configs/bench-lammps-bed.toml --steps "$steps" --threads "$1" --dump "$work/cemdem-$1.csv" --json \
+    | python3 -c "import json,sys; d=json.load(sys.stdin); print(d['particle_steps_per_s'], d['kinetic_energy_j'])"
+}
+
+read -r l_exact1 ke_exact <<<"$(lammps exact 1)"
+cp "$work/final.dump" "$work/lammps-exact.dump"
+read -r l_single1 _ <<<"$(lammps single 1)"
+read -r l_exact2 _ <<<"$(lammps exact 2)"
+read -r l_single2 _ <<<"$(lammps single 2)"
+read -r c1 ke_c1 <<<"$(cemdem_run 1)"
+read -r c2 ke_c2 <<<"$(cemdem_run 2)"
+
+python3 - "$work" "$ke_exact" "$ke_c1" "$ke_c2" <<'PY'
+import sys
+work, ke_l, ke1, ke2 = sys.argv[1], *map(float, sys.argv[2:])
+def lammps_positions(path):
+    lines = open(path).read().splitlines()
+    start = lines.index(next(l for l in lines if l.startswith("ITEM: ATOMS"))) + 1
+    return {int(r.split()[0]): [float(x) * 1e-6 for x in r.split()[1:4]] for r in lines[start:]}
+def cemdem_positions(path):
+    rows = open(path).read().splitlines()[1:]
+    return {int(r.split(",")[0]) + 1: [float(x) for x in r.split(",")[1:4]] for r in rows}
+lp = lammps_positions(f"{work}/lammps-exact.dump")
+cp = cemdem_positions(f"{work}/cemdem-1.csv")
+cp2 = cemdem_positions(f"{work}/cemdem-2.csv")
+dev = max(max(abs(a - b) for a, b in zip(lp[i], cp[i])) for i in lp)
+print(f"same final state: kinetic energy LAMMPS {ke_l:.6e} J, cemdem {ke1:.6e} J (relative difference {abs(ke1 - ke_l) / ke_l:.2e})")
+print(f"                  largest position difference {dev:.3e} m = {dev / 0.75e-6:.2e} of the smallest radius")
+print(f"                  cemdem 1 vs 2 threads identical: {cp == cp2 and ke1 == ke2}")
+ok = abs(ke1 - ke_l) / ke_l < 1e-3 and dev < 1e-3 * 0.75e-6
+print("state check:", "PASS" if ok else "FAIL", "(tolerance: kinetic energy to 1e-3, positions to 1e-3 of the smallest radius)")
+PY
+printf '\n%-34s %16s %16s\n' "particle-steps/s" "1 thread/proc" "2 threads/procs"
+printf '%-34s %16.4e %16.4e\n' "LAMMPS drag exact" "$l_exact1" "$l_exact2"
+printf '%-34s %16.4e %16.4e\n' "LAMMPS drag single (fastest)" "$l_single1" "$l_single2"
+printf '%-34s %16.4e %16.4e\n' "cemdem (exact drag, recording on)" "$c1" "$c2"
+python3 -c "print(f'ratio cemdem / LAMMPS single: {$c1/$l_single1:.2f} (1), {$c2/$l_single2:.2f} (2); cemdem / LAMMPS exact: {$c1/$l_exact1:.2f} (1), {$c2/$l_exact2:.2f} (2)')"
