@@ -4,7 +4,8 @@
 //!
 //! The lens cross-section at height z is the intersection of the two spheres' discs, whose
 //! area is closed-form; its integral over the slab is done by composite Gauss-Legendre
-//! quadrature, accurate to about 1e-10 of the lens volume.
+//! quadrature (about 1e-6 of the lens volume) where a slab boundary cuts the lens, and by the
+//! closed-form lens volume where it lies wholly inside one slab.
 
 use crate::frame::{Contact, Frame, Particles};
 use serde::Serialize;
@@ -66,10 +67,27 @@ const GAUSS_W: [f64; 8] = [
 ];
 const PANELS: usize = 32;
 
+/// Volume of the whole lens shared by two spheres whose centres are `d` apart [m^3]:
+/// pi (R1 + R2 - d)^2 (d^2 + 2 d (R1 + R2) - 3 (R1 - R2)^2) / (12 d).
+pub fn lens_volume(r1: f64, r2: f64, d: f64) -> f64 {
+    if d >= r1 + r2 {
+        return 0.0;
+    }
+    if d <= (r1 - r2).abs() {
+        return 4.0 / 3.0 * PI * r1.min(r2).powi(3);
+    }
+    PI * (r1 + r2 - d).powi(2) * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2).powi(2)) / (12.0 * d)
+}
+
 /// Volume of the lens shared by two spheres lying in the slab [z0, z1] [m^3].
 pub fn lens_in_slab(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, z0: f64, z1: f64) -> f64 {
-    let lo = (p1[2] - r1).max(p2[2] - r2).max(z0);
-    let hi = (p1[2] + r1).min(p2[2] + r2).min(z1);
+    let (z_lo, z_hi) = ((p1[2] - r1).max(p2[2] - r2), (p1[2] + r1).min(p2[2] + r2));
+    if z_lo >= z0 && z_hi <= z1 {
+        // Most lenses lie within one slab: the closed form.
+        let d = ((p1[0] - p2[0]).powi(2) + (p1[1] - p2[1]).powi(2) + (p1[2] - p2[2]).powi(2)).sqrt();
+        return lens_volume(r1, r2, d);
+    }
+    let (lo, hi) = (z_lo.max(z0), z_hi.min(z1));
     if hi <= lo {
         return 0.0;
     }
@@ -232,6 +250,15 @@ mod tests {
             let l = &profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z1, 1)[0];
             assert_relative_eq!(l.packing_density, PI / (3.0 * 2f64.sqrt()), max_relative = 1e-12);
         }
+    }
+
+    #[test]
+    fn quadrature_of_the_lens_matches_its_closed_form() {
+        let (p1, p2, r1, r2) = ([0.0, 0.0, 0.0], [0.7, 0.3, 0.9], 1.0, 0.6);
+        let d = (0.49f64 + 0.09 + 0.81).sqrt();
+        // Cut into two slabs at z = 0.4, each part is integrated; their sum is the whole lens.
+        let parts = lens_in_slab(p1, r1, p2, r2, -2.0, 0.4) + lens_in_slab(p1, r1, p2, r2, 0.4, 3.0);
+        assert_relative_eq!(parts, lens_volume(r1, r2, d), max_relative = 1e-5);
     }
 
     #[test]

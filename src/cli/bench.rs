@@ -70,6 +70,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
     for o in &mut archive {
         o.finish()?;
     }
+    if let runner::End::Alarm(a) = &outcome.end {
+        anyhow::bail!("the benchmark run stopped early: {a}");
+    }
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
     let _ = std::fs::remove_file(&out);
     let n = sim.state.len() as f64;
