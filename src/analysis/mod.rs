@@ -2,5 +2,6 @@
 //! run and the replay of a recording.
 
 pub mod packing;
+pub mod plot;
 pub mod report;
 pub mod structure;

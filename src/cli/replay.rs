@@ -1,8 +1,13 @@
 //! `cemdem replay`: packing and structure recomputed from recorded frames alone.
 
 use anyhow::{Result, bail};
+use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, report};
-use cemdem::record::reader;
+use cemdem::frame::Frame;
+use cemdem::record::RunHeader;
+use cemdem::record::reader::{self, Recording};
+use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, Sink};
+use rayon::prelude::*;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,7 +38,28 @@ pub struct Args {
     /// The levels as CSV.
     #[arg(long, conflicts_with = "json")]
     csv: bool,
+    /// Analyse every n-th frame as a time series, in parallel.
+    #[arg(long)]
+    every: Option<u64>,
+    /// Draw packing density against height for every recording (PNG).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// With --every: draw packing per level, coordination and kinetic energy against time (PNG).
+    #[arg(long, requires = "every")]
+    plot_series: Option<PathBuf>,
+    /// Re-log the recording to a Rerun file, as a live run would.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Re-log to a new local Rerun viewer.
+    #[arg(long)]
+    spawn: bool,
+    /// Re-log to a running Rerun viewer.
+    #[arg(long, num_args = 0..=1, default_missing_value = DEFAULT_CONNECT_URL)]
+    connect: Option<String>,
 }
+
+/// Frames analysed together when streaming a time series: memory stays at a few frames.
+const BATCH: usize = 8;
 
 enum Pick {
     Last,
@@ -53,6 +79,19 @@ pub fn main(args: Args) -> Result<ExitCode> {
         }
     };
     let opts = Options { levels: args.levels, z_min: args.zmin.map(|z| z * 1e-6), z_max: args.zmax.map(|z| z * 1e-6) };
+    let sink = match (&args.rrd, args.spawn, &args.connect) {
+        (Some(p), false, None) => Some(Sink::Rrd(p.clone())),
+        (None, true, None) => Some(Sink::Spawn),
+        (None, false, Some(url)) => Some(Sink::Connect(url.clone())),
+        (None, false, None) => None,
+        _ => bail!("choose one of --rrd, --spawn and --connect"),
+    };
+    if let Some(sink) = sink {
+        return relog(&args, &sink, args.every.unwrap_or(1));
+    }
+    if let Some(every) = args.every {
+        return series(&args, &opts, every.max(1));
+    }
     let mut reports: Vec<(PathBuf, Report)> = Vec::new();
     for path in &args.recordings {
         let mut chosen = None;
@@ -76,6 +115,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
         };
         reports
             .push((path.clone(), report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts)));
+    }
+    if let Some(path) = &args.plot {
+        let profiles: Vec<(String, _)> = reports.iter().map(|(p, r)| (label(p), r.levels.clone())).collect();
+        plot::packing_profiles(path, &profiles)?;
+        eprintln!("wrote {}", path.display());
     }
     if args.json {
         let values: Vec<serde_json::Value> = reports
@@ -135,5 +179,151 @@ pub fn main(args: Args) -> Result<ExitCode> {
             }
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn label(path: &std::path::Path) -> String {
+    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+fn analyse_batch(batch: &mut Vec<(u64, Frame)>, rec: &Recording, opts: &Options, out: &mut Vec<Report>) {
+    let reports: Vec<Report> = batch
+        .par_iter()
+        .map(|(i, f)| report(*i, f, &rec.particles, rec.material_names.len(), rec.box_size, opts))
+        .collect();
+    out.extend(reports);
+    batch.clear();
+}
+
+/// `--every n`: the analysis of every n-th frame, against simulated time.
+fn series(args: &Args, opts: &Options, every: u64) -> Result<ExitCode> {
+    let mut all = Vec::new();
+    for path in &args.recordings {
+        let mut reports = Vec::new();
+        let mut batch = Vec::new();
+        let rec = reader::read(path, |rec, frame| {
+            let index = rec.frames - 1;
+            if index % every == 0 {
+                batch.push((index, frame));
+                if batch.len() == BATCH {
+                    analyse_batch(&mut batch, rec, opts, &mut reports);
+                }
+            }
+            ControlFlow::Continue(())
+        })?;
+        analyse_batch(&mut batch, &rec, opts, &mut reports);
+        all.push((path.clone(), reports));
+    }
+    if let Some(out) = &args.plot_series {
+        let (path, reports) = &all[0];
+        let rows: Vec<SeriesRow> = reports
+            .iter()
+            .map(|r| SeriesRow {
+                time: r.sim_time_s,
+                kinetic_energy: r.kinetic_energy_j,
+                mean_coordination: r.mean_coordination,
+                packing: r.levels.iter().map(|l| l.packing_density).collect(),
+            })
+            .collect();
+        plot::time_series(out, &label(path), &rows)?;
+        eprintln!("wrote {}", out.display());
+    }
+    if let Some(out) = &args.plot {
+        let profiles: Vec<(String, _)> =
+            all.iter().filter_map(|(p, r)| r.last().map(|r| (label(p), r.levels.clone()))).collect();
+        plot::packing_profiles(out, &profiles)?;
+        eprintln!("wrote {}", out.display());
+    }
+    if args.csv {
+        println!("recording,frame,sim_time_s,kinetic_energy_j,mean_coordination,clusters,level,packing_density");
+        for (p, reports) in &all {
+            for r in reports {
+                for (k, l) in r.levels.iter().enumerate() {
+                    println!(
+                        "{},{},{:e},{:e},{:.4},{},{},{:.6}",
+                        p.display(),
+                        r.frame,
+                        r.sim_time_s,
+                        r.kinetic_energy_j,
+                        r.mean_coordination,
+                        r.clusters,
+                        k + 1,
+                        l.packing_density
+                    );
+                }
+            }
+        }
+    } else if args.json {
+        let out: Vec<_> =
+            all.iter().map(|(p, r)| serde_json::json!({"recording": p.display().to_string(), "series": r})).collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&if out.len() == 1 { out[0].clone() } else { serde_json::Value::Array(out) })?
+        );
+    } else {
+        for (p, reports) in &all {
+            println!("{}: {} frames analysed", p.display(), reports.len());
+            println!("  {:>14} {:>12} {:>8}  packing per level", "t [s]", "KE [J]", "Z");
+            for r in reports {
+                let phi: Vec<String> = r.levels.iter().map(|l| format!("{:.3}", l.packing_density)).collect();
+                println!(
+                    "  {:>14.6e} {:>12.4e} {:>8.3}  {}",
+                    r.sim_time_s,
+                    r.kinetic_energy_j,
+                    r.mean_coordination,
+                    phi.join(" ")
+                );
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Re-logs recordings to Rerun exactly as a live run logs them, with the analysis of each frame.
+fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
+    let rec_stream = rerun_stream::open(sink)?;
+    for path in &args.recordings {
+        let mut logged = false;
+        let mut failure = None;
+        reader::read(path, |rec, frame| {
+            if !logged {
+                let header = RunHeader {
+                    scene_name: rec.metadata.get("scene_name").cloned().unwrap_or_default(),
+                    scene_file: String::new(),
+                    scene_source: String::new(),
+                    attachments: Vec::new(),
+                    metadata: Default::default(),
+                    particles: rec.particles.clone(),
+                    material_names: rec.material_names.clone(),
+                    box_size: rec.box_size,
+                };
+                if let Err(e) = rerun_stream::log_static(&rec_stream, &header) {
+                    failure = Some(e);
+                    return ControlFlow::Break(());
+                }
+                logged = true;
+            }
+            if (rec.frames - 1) % every == 0 {
+                let stats = cemdem::runner::frame_stats(
+                    &frame,
+                    &rec.particles,
+                    rec.material_names.len(),
+                    rec.box_size,
+                    args.levels,
+                );
+                if let Err(e) = rerun_stream::log_frame(&rec_stream, &frame, &stats, &rec.particles) {
+                    failure = Some(e);
+                    return ControlFlow::Break(());
+                }
+            }
+            ControlFlow::Continue(())
+        })?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
+    }
+    rec_stream
+        .flush_with_timeout(std::time::Duration::from_secs(10))
+        .map_err(|e| anyhow::anyhow!("flushing the Rerun stream: {e}"))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -121,7 +121,8 @@ impl Drop for RerunStream {
     }
 }
 
-fn log_static(rec: &RecordingStream, header: &RunHeader) -> Result<()> {
+/// Logs what does not change: material classes, the box, particle radii and classes.
+pub fn log_static(rec: &RecordingStream, header: &RunHeader) -> Result<()> {
     let classes: Vec<(u16, String, rerun::Rgba32)> = header
         .material_names
         .iter()
@@ -149,6 +150,7 @@ fn colour(adhesion: f64, max: f64) -> rerun::Color {
     rerun::Color::from_rgb((40.0 + 215.0 * t) as u8, 80, (255.0 - 215.0 * t) as u8)
 }
 
+/// Logs one frame on the `step` and `sim_time` timelines.
 pub fn log_frame(rec: &RecordingStream, frame: &Frame, stats: &FrameStats, particles: &Particles) -> Result<()> {
     rec.set_time_sequence("step", frame.step as i64);
     rec.set_duration_secs("sim_time", frame.time);
