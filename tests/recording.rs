@@ -381,3 +381,108 @@ fn forces_json_has_exactly_the_documented_keys() {
     let bad = cemdem(&["forces", scene, "--pair", "clinker,clinker", "--radii", "-0.8,0.8"]);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--radii: both radii must be > 0"));
 }
+
+/// The web viewer in headless Chromium: the page loads and its client connects to the run's
+/// gRPC server while the run goes on.
+#[test]
+fn the_web_viewer_loads_in_a_real_browser_and_connects_to_the_run() {
+    let path = common::write_scene("web", &SCENE.replace("duration_s = 0.05", "duration_s = 100.0"), None);
+    let out = path.with_file_name("run.mcap");
+    let base = 21000 + (std::process::id() % 1000) as u16 * 2;
+    let (grpc, web) = (base, base + 1);
+    let mut run = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--serve",
+            &grpc.to_string(),
+            "--web",
+            &web.to_string(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let url = format!("http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl");
+    let shot = path.with_file_name("viewer.png");
+    let browser = Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/web_viewer.py"))
+        .args([&url, shot.to_str().unwrap(), "20"])
+        .output()
+        .unwrap();
+    Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap();
+    let status = run.wait().unwrap();
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    assert!(stderr.contains(&format!("http://127.0.0.1:{web}/?url=")), "the run prints the URL to open: {stderr}");
+    assert!(browser.status.success(), "browser: {}", String::from_utf8_lossy(&browser.stderr));
+    let seen: serde_json::Value = serde_json::from_slice(&browser.stdout).unwrap();
+    assert_eq!(seen["title"], "Rerun Viewer");
+    let hosts: Vec<&str> = seen["hosts"].as_array().unwrap().iter().map(|h| h.as_str().unwrap()).collect();
+    assert!(
+        hosts.contains(&format!("127.0.0.1:{grpc}").as_str()),
+        "the viewer did not contact the run's gRPC server: {hosts:?}"
+    );
+    assert!(std::fs::read(&shot).unwrap().starts_with(b"\x89PNG"));
+    assert_eq!(status.code(), Some(130));
+    assert!(reader::read(&out, |_, _| ControlFlow::Continue(())).is_ok());
+}
+
+/// Replaying streams: memory stays near a few frames whatever the number of frames.
+#[test]
+fn replay_memory_does_not_grow_with_the_number_of_frames() {
+    let path =
+        common::write_scene("stream", &SCENE.replace("frame_interval_s = 0.0005", "frame_interval_s = 0.00001"), None);
+    let (short, long) = (path.with_file_name("short.mcap"), path.with_file_name("long.mcap"));
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", short.to_str().unwrap(), "--steps", "2000", "--quiet"]));
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", long.to_str().unwrap(), "--steps", "40000", "--quiet"]));
+    let peak = |rec: &Path| -> u64 {
+        let script = format!(
+            "import resource, subprocess, sys\nsubprocess.run([{:?}, 'replay', {:?}, '--every', '1', '--csv'], check=True, stdout=subprocess.DEVNULL)\nprint(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)",
+            env!("CARGO_BIN_EXE_cemdem"),
+            rec.to_str().unwrap()
+        );
+        let out = Command::new("python3").args(["-c", &script]).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
+    };
+    let (small, large) = (peak(&short), peak(&long));
+    let bytes = |p: &Path| std::fs::metadata(p).unwrap().len();
+    assert!(bytes(&long) > 10 * bytes(&short), "the long recording must be much larger");
+    assert!(
+        (large as f64) < 1.3 * small as f64 + 4096.0,
+        "peak RSS {small} kB for the short recording, {large} kB for the long one"
+    );
+}
+
+#[test]
+fn replay_draws_plots_and_time_series() {
+    let path = common::write_scene("plots", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "5000", "--quiet"]));
+    let (png, series) = (path.with_file_name("packing.png"), path.with_file_name("series.png"));
+    let v: serde_json::Value = serde_json::from_str(&ok(&cemdem(&[
+        "replay",
+        out.to_str().unwrap(),
+        out.to_str().unwrap(),
+        "--every",
+        "1",
+        "--json",
+        "--plot",
+        png.to_str().unwrap(),
+    ])))
+    .unwrap();
+    let frames = reader::read(&out, |_, _| ControlFlow::Continue(())).unwrap().frames as usize;
+    assert_eq!(v.as_array().unwrap()[0]["series"].as_array().unwrap().len(), frames);
+    ok(&cemdem(&["replay", out.to_str().unwrap(), "--every", "2", "--plot-series", series.to_str().unwrap()]));
+    for p in [&png, &series] {
+        assert!(std::fs::read(p).unwrap().starts_with(b"\x89PNG"), "{}", p.display());
+    }
+    let rrd = path.with_file_name("replay.rrd");
+    ok(&cemdem(&["replay", out.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]));
+    let verify = Command::new("rerun").args(["rrd", "verify"]).arg(&rrd).output().unwrap();
+    assert!(verify.status.success());
+}

@@ -1,5 +1,11 @@
 #!/usr/bin/env bash
-# Installs the independent readers the tests use: the Python mcap libraries (an MCAP
-# decoder that shares no code with cemdem) and the Rerun CLI of the same version as the crate.
+# Installs what the tests use as independent checks: the Python mcap libraries (an MCAP
+# decoder that shares no code with cemdem), the Rerun CLI of the crate's version (a real
+# receiver and `rerun rrd verify`), and Debian's Chromium with a DevTools client (the web
+# viewer in a real browser).
 set -euo pipefail
-python3 -m pip install --quiet --disable-pip-version-check "mcap==1.*" "mcap-protobuf-support==0.5.*" "rerun-sdk==0.36.3" --root-user-action=ignore
+python3 -m pip install --quiet --disable-pip-version-check --root-user-action=ignore \
+  "mcap==1.*" "mcap-protobuf-support==0.5.*" "rerun-sdk==0.36.3" "websocket-client==1.*"
+if ! command -v chromium >/dev/null; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+fi
