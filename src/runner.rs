@@ -135,12 +135,22 @@ pub fn run(
         archive,
         live,
     )?;
+    let (initial, a, b) = watchdog::largest_overlap(sim);
+    if initial > 0.0 {
+        event(
+            EventKind::Warning,
+            format!("particles {a} and {b} start overlapping by {initial:.3} of the smaller radius"),
+            sim,
+            archive,
+            live,
+        )?;
+    }
     let mut last = emit(sim, true, true, archive, live)?;
     let mut last_archived = sim.step;
     let mut quiet_since: Option<f64> = None;
     let mut contacts = last.contacts.len();
     let mut end = End::Finished;
-    let mut largest = 0.0f64;
+    let mut largest = initial;
     while sim.step < end_step {
         if stop.load(Ordering::Relaxed) {
             end = End::Interrupted;

@@ -238,3 +238,36 @@ fn a_resting_column_reaches_static_equilibrium_with_the_right_overlaps() {
     }
     assert!(f.max_speed() < 1e-12, "still moving at {:e} m/s", f.max_speed());
 }
+
+/// Periodic sides: a particle leaving through x = L re-enters at x = 0, and pairs interact
+/// across the boundary by the minimum image.
+#[test]
+fn periodic_sides_wrap_positions_and_pairs() {
+    let r = 2e-6;
+    // Two touching particles straddling the x boundary of a 20 um periodic box.
+    let rows = [([0.5e-6, 10e-6, 10e-6], r, 1), ([20e-6 - 3.5e-6 + 1e-12, 10e-6, 10e-6], r, 1)];
+    let path = write_scene(
+        "periodic",
+        "[box]\nsize_um = [20.0, 20.0, 40.0]\nperiodic_sides = true\n[start]\ncsv = \"start.csv\"\n[forces]\ngravity = false\n[time]\nduration_s = 1.0\n",
+        Some(&csv(&rows)),
+    );
+    let (_, mut sim) = simulation(&path);
+    assert_eq!(sim.frame().contacts.len(), 1, "the pair across the boundary interacts");
+    run_steps(&mut sim, 20000);
+    let f = sim.frame();
+    assert!((-f.contacts[0].gap / r - 0.25).abs() < 1e-3, "adhesion pulls the pair to R/4 across the boundary");
+    assert!(f.position.iter().all(|p| (0.0..20e-6).contains(&p[0])));
+    // A particle moving along +x leaves at x = L and comes back at x = 0.
+    let rows = [([19e-6, 10e-6, 10e-6], r, 1)];
+    let path = write_scene(
+        "periodic-drift",
+        "[box]\nsize_um = [20.0, 20.0, 40.0]\nperiodic_sides = true\n[start]\ncsv = \"start.csv\"\n[forces]\ngravity = false\ndrag = false\n[time]\nduration_s = 1.0\n",
+        Some(&csv(&rows)),
+    );
+    let (_, mut sim) = simulation(&path);
+    sim.state.velocity[0].x = 1e-3;
+    let steps = (3e-6 / 1e-3 / sim.model.dt).ceil() as u64;
+    run_steps(&mut sim, steps);
+    let x = sim.frame().position[0][0];
+    assert!(x < 3e-6 && x >= 0.0, "wrapped to {x:e}");
+}

@@ -229,7 +229,12 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
     let scene = Scene::load(&dir.join(name))?;
     let p = &recording.particles;
     let seeded = (0..p.len())
-        .map(|i| Seeded { position: frame.position[i], radius: p.radius[i], material: p.material[i] as usize })
+        .map(|i| Seeded {
+            position: frame.position[i],
+            radius: p.radius[i],
+            material: p.material[i] as usize,
+            velocity: frame.velocity[i],
+        })
         .collect();
     Ok((scene, seeded, frame))
 }

@@ -39,8 +39,8 @@ impl State {
             let wall = model.wall_contact(p.material, p.radius)?;
             s.id.push(id as u32);
             s.position.push(DVec3::from_array(p.position));
-            s.velocity.push(DVec3::ZERO);
-            s.predicted_velocity.push(DVec3::ZERO);
+            s.velocity.push(DVec3::from_array(p.velocity));
+            s.predicted_velocity.push(DVec3::from_array(p.velocity));
             s.force.push(DVec3::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);

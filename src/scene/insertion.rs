@@ -25,6 +25,8 @@ pub struct Seeded {
     pub position: [f64; 3],
     pub radius: f64,
     pub material: usize,
+    /// Initial velocity [m/s].
+    pub velocity: [f64; 3],
 }
 
 /// Draws the scene's particles. Deterministic for a given scene and seed.
@@ -33,7 +35,7 @@ pub fn insert(scene: &Scene) -> Result<Vec<Seeded>, InsertionError> {
         Population::Placed(ps) => {
             return Ok(ps
                 .iter()
-                .map(|p| Seeded { position: p.position, radius: p.radius, material: p.material })
+                .map(|p| Seeded { position: p.position, radius: p.radius, material: p.material, velocity: p.velocity })
                 .collect());
         }
         Population::Random(sets) => sets,
@@ -83,7 +85,7 @@ pub fn insert(scene: &Scene) -> Result<Vec<Seeded>, InsertionError> {
             });
             if clear {
                 grid.entry(k).or_default().push(placed.len());
-                placed.push(Seeded { position: p, radius, material });
+                placed.push(Seeded { position: p, radius, material, velocity: [0.0; 3] });
                 done = true;
                 break;
             }

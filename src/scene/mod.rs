@@ -34,6 +34,8 @@ pub struct PlacedParticle {
     pub position: [f64; 3],
     pub radius: f64,
     pub material: usize,
+    /// Initial velocity [m/s].
+    pub velocity: [f64; 3],
 }
 
 /// Where the particles come from.
@@ -327,18 +329,27 @@ impl Validator<'_> {
             .map_err(|e| self.err("start.csv", format!("cannot read {}: {e}", file.display())))?;
         let mut lines = text.lines();
         let header = lines.next().unwrap_or("").trim();
-        if header != "x_m,y_m,z_m,radius_m,material" {
-            return Err(self.err(
-                "start.csv",
-                format!("{}: header must be x_m,y_m,z_m,radius_m,material, got '{header}'", file.display()),
-            ));
-        }
+        const PLAIN: &str = "x_m,y_m,z_m,radius_m,material";
+        const MOVING: &str = "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s";
+        let columns = match header {
+            PLAIN => 5,
+            MOVING => 8,
+            _ => {
+                return Err(self.err(
+                    "start.csv",
+                    format!(
+                        "{}: header must be {PLAIN} (or with ,vx_m_per_s,vy_m_per_s,vz_m_per_s), got '{header}'",
+                        file.display()
+                    ),
+                ));
+            }
+        };
         let mut out = Vec::new();
         for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let bad = |what: &str| self.err("start.csv", format!("{} line {}: {what}", file.display(), n + 2));
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-            if cols.len() != 5 {
-                return Err(bad("expected 5 columns"));
+            if cols.len() != columns {
+                return Err(bad(&format!("expected {columns} columns")));
             }
             let num = |i: usize| cols[i].parse::<f64>().map_err(|_| bad(&format!("column {} is not a number", i + 1)));
             let position = [num(0)?, num(1)?, num(2)?];
@@ -351,7 +362,8 @@ impl Validator<'_> {
             }
             let material =
                 find_material(materials, cols[4]).ok_or_else(|| bad(&format!("unknown material '{}'", cols[4])))?;
-            out.push(PlacedParticle { position, radius, material });
+            let velocity = if columns == 8 { [num(5)?, num(6)?, num(7)?] } else { [0.0; 3] };
+            out.push(PlacedParticle { position, radius, material, velocity });
         }
         if out.is_empty() {
             return Err(self.err("start.csv", format!("{} holds no particles", file.display())));

@@ -1,0 +1,44 @@
+//! Every scene of configs/hard/ runs clean or stops with a clear message.
+
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn every_hard_scene_runs_clean_within_its_bounds() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/hard");
+    let out = common::temp_dir("hard");
+    let mut scenes: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    scenes.sort();
+    assert!(scenes.len() >= 5);
+    for scene in scenes {
+        let name = scene.file_stem().unwrap().to_string_lossy().into_owned();
+        let rec = out.join(format!("{name}.mcap"));
+        let run = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+            .args(["run", scene.to_str().unwrap(), "--out", rec.to_str().unwrap(), "--quiet", "--json"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{name}: {stderr}");
+        let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        assert_eq!(summary["end"], "finished", "{name}");
+        let overlap = summary["max_overlap_over_rmin"].as_f64().unwrap();
+        let bound = if name == "inserted-overlap" { 0.61 } else { 0.3 };
+        assert!(overlap < bound, "{name}: largest overlap {overlap} R_min");
+        let info = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+            .args(["info", rec.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap();
+        let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        let warned = info["events"].as_array().unwrap().iter().any(|e| e["kind"] == "warning");
+        assert_eq!(
+            warned,
+            name == "inserted-overlap",
+            "{name}: a start-overlap warning exactly when particles start overlapping"
+        );
+    }
+}
