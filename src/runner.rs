@@ -136,7 +136,8 @@ pub fn run(
         live,
     )?;
     let (initial, a, b) = watchdog::largest_overlap(sim);
-    if initial > 0.0 {
+    // Touching to within 1 % of a radius is how a scene starts pairs in contact; more is a warning.
+    if initial > 0.01 {
         event(
             EventKind::Warning,
             format!("particles {a} and {b} start overlapping by {initial:.3} of the smaller radius"),
