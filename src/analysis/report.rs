@@ -60,3 +60,21 @@ pub fn report(
         structure,
     }
 }
+
+/// The packing profile as an aligned table, one level per line.
+pub fn levels_table(levels: &[Level], indent: &str) -> String {
+    levels
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            format!(
+                "{indent}{:>2}  z {:>9.3} - {:>9.3} um  phi = {:.4}  ({} particles)\n",
+                k + 1,
+                l.z_min_m * 1e6,
+                l.z_max_m * 1e6,
+                l.packing_density,
+                l.particles
+            )
+        })
+        .collect()
+}

@@ -34,6 +34,62 @@ pub struct Args {
     /// One JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Time the force laws of the scene's first material pair instead of a run.
+    #[arg(long)]
+    laws: bool,
+}
+
+/// Nanoseconds per call of `f` over `gaps`, best of five rounds.
+fn time_ns(gaps: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let start = std::time::Instant::now();
+        let mut sink = 0.0;
+        for _ in 0..200 {
+            for &d in gaps {
+                sink += f(std::hint::black_box(d));
+            }
+        }
+        std::hint::black_box(sink);
+        best = best.min(start.elapsed().as_secs_f64() * 1e9 / (200 * gaps.len()) as f64);
+    }
+    best
+}
+
+/// Cost of one evaluation of each law for the smallest radius of the scene's first material.
+fn laws(scene: &Scene, model: &Model, json: bool) -> Result<ExitCode> {
+    let r = scene.radius_bounds()[0].map_or(1e-6, |b| b.0);
+    let inter = model.contact(0, 0, r, r)?;
+    let Some(adhesion) = inter.adhesion else { anyhow::bail!("the scene has adhesion switched off") };
+    let cutoff = adhesion.cutoff;
+    let gaps: Vec<f64> = (0..1000).map(|i| cutoff * (i as f64 + 0.5) / 1000.0).collect();
+    let vdw = adhesion.bare.van_der_waals.expect("van der Waals on");
+    let applied = time_ns(&gaps, |d| adhesion.adhesion(d));
+    let vdw_ns = time_ns(&gaps, |d| vdw.attraction(d));
+    let setup = time_ns(&gaps[..50], |d| model.contact(0, 0, r, r + d).map_or(0.0, |c| c.contact.stiffness));
+    let out = json!({
+        "radius_m": r,
+        "cutoff_m": cutoff,
+        "ns_per_adhesion_between_contact_and_cutoff": applied,
+        "ns_per_van_der_waals": vdw_ns,
+        "ns_per_pair_setup": setup,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "force laws of {}-{} at R = {:.3} um, gaps uniform in (0, {:.1} nm)",
+            model.materials[0].name,
+            model.materials[0].name,
+            r * 1e6,
+            cutoff * 1e9
+        );
+        println!("  applied adhesion (vdW - EDL, shifted)  {applied:.1} ns per evaluation");
+        println!("  van der Waals alone                    {vdw_ns:.1} ns per evaluation");
+        println!("  pair setup on entering the list        {setup:.1} ns (stiffness, damping, in-contact force)");
+        println!("  in contact the force is a cached constant: no law is evaluated");
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Peak resident memory of this process [bytes], from /proc.
@@ -46,6 +102,9 @@ fn peak_rss() -> Option<u64> {
 pub fn main(args: Args) -> Result<ExitCode> {
     let scene = Scene::load(&args.scene)?;
     let model = Model::new(&scene)?;
+    if args.laws {
+        return laws(&scene, &model, args.json);
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
     let seeded = insert(&scene)?;
     let mut sim = pool.install(|| Simulation::new(&scene, model, &seeded))?;

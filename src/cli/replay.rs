@@ -2,7 +2,7 @@
 
 use anyhow::{Result, bail};
 use cemdem::analysis::plot::{self, SeriesRow};
-use cemdem::analysis::report::{Options, Report, report};
+use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
 use cemdem::record::RunHeader;
 use cemdem::record::reader::{self, Recording};
@@ -167,16 +167,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 r.structure.contacts
             );
             println!("  clusters {} (largest {})", r.clusters, r.structure.largest_cluster);
-            for (k, l) in r.levels.iter().enumerate() {
-                println!(
-                    "  {:>2}  z {:>9.3} - {:>9.3} um  phi = {:.4}  ({} particles)",
-                    k + 1,
-                    l.z_min_m * 1e6,
-                    l.z_max_m * 1e6,
-                    l.packing_density,
-                    l.particles
-                );
-            }
+            print!("{}", levels_table(&r.levels, "  "));
         }
     }
     Ok(ExitCode::SUCCESS)

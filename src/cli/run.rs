@@ -2,7 +2,7 @@
 //! streamed live to Rerun.
 
 use anyhow::{Context, Result, bail};
-use cemdem::analysis::report::{Options, report};
+use cemdem::analysis::report::{Options, levels_table, report};
 use cemdem::engine::Simulation;
 use cemdem::model::Model;
 use cemdem::record::mcap_writer::McapRecorder;
@@ -180,16 +180,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin);
         println!("  recording        {}", out.display());
         println!("  packing density per height level:");
-        for (k, l) in r.levels.iter().enumerate() {
-            println!(
-                "    {:>2}  z {:>9.3} - {:>9.3} um  phi = {:.4}  ({} particles)",
-                k + 1,
-                l.z_min_m * 1e6,
-                l.z_max_m * 1e6,
-                l.packing_density,
-                l.particles
-            );
-        }
+        print!("{}", levels_table(&r.levels, "    "));
     }
     Ok(match outcome.end {
         End::Alarm(_) => ExitCode::from(2),
