@@ -158,7 +158,9 @@ pub fn run(
             break;
         }
         sim.advance();
-        let (archive_now, live_now) = (sim.step % cadence.frame_every == 0, sim.step % cadence.live_every == 0);
+        // Frames cost an analysis each: make them only for observers that are there.
+        let archive_now = !archive.is_empty() && sim.step % cadence.frame_every == 0;
+        let live_now = !live.is_empty() && sim.step % cadence.live_every == 0;
         if archive_now || live_now {
             last = emit(sim, archive_now, live_now, archive, live)?;
             contacts = last.contacts.iter().filter(|c| c.gap < 0.0).count();

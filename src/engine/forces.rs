@@ -35,21 +35,11 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
     -repulsion * normal
 }
 
-/// Body, drag and wall forces on particle `i` [N].
-#[inline(always)]
-fn own_force(state: &State, domain: &Domain, i: usize) -> DVec3 {
-    let v = state.predicted_velocity[i];
-    DVec3::new(0.0, 0.0, state.body_force[i]) - state.drag[i] * v
-        + domain.wall_force(state.position[i], v, state.radius[i], state.wall_stiffness[i], state.wall_damping[i])
-}
-
-/// Evaluates every force into `state.force`, using `pair_slots` as scratch.
-pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
+/// Adds every pair force to `state.force` (which holds each particle's own forces, from
+/// `integrate::kick_drift`), using `pair_slots` as scratch.
+pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
     if rayon::current_num_threads() == 1 {
         let mut force = std::mem::take(&mut state.force);
-        for (i, f) in force.iter_mut().enumerate() {
-            *f = own_force(state, domain, i);
-        }
         // The first particle's sum stays in a register across its run of pairs, instead of
         // a store and reload per pair; the additions are the same, in the same order.
         for a in 0..force.len() {
@@ -72,15 +62,12 @@ pub fn evaluate(state: &mut State, list: &NeighbourList, domain: &Domain, pair_s
         });
     }
     let slots: &[DVec3] = pair_slots;
-    let mut force = std::mem::take(&mut state.force);
-    let st: &State = state;
-    force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
-        let mut total = own_force(st, domain, i);
+    state.force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
+        let mut total = *f;
         for &e in &list.incident[list.start[i] as usize..list.start[i + 1] as usize] {
             let s = slots[(e >> 1) as usize];
             if e & 1 == 0 { total += s } else { total -= s }
         }
         *f = total;
     });
-    state.force = force;
 }

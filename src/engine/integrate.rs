@@ -7,23 +7,66 @@
 
 use super::domain::Domain;
 use super::state::State;
+use glam::DVec3;
 use rayon::prelude::*;
 
-/// First half kick and drift: v += f/m dt/2, x += v dt; and the predicted end-of-step velocity.
-pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64) {
-    let State { position, velocity, predicted_velocity, force, inv_mass, .. } = state;
+/// First half kick and drift (v += f/m dt/2, x += v dt), the predicted end-of-step velocity,
+/// and, in the same pass, the forces that need no neighbour (body, drag, walls) into `force`,
+/// where the pair forces are then added. Returns the largest squared displacement [m^2] from
+/// `reference`, the positions of the last neighbour-list build.
+pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3]) -> f64 {
+    let State {
+        position,
+        velocity,
+        predicted_velocity,
+        force,
+        inv_mass,
+        body_force,
+        drag,
+        radius,
+        wall_stiffness,
+        wall_damping,
+        ..
+    } = state;
     position
         .par_iter_mut()
         .zip(velocity.par_iter_mut())
         .zip(predicted_velocity.par_iter_mut())
-        .zip(force.par_iter().zip(inv_mass.par_iter()))
+        .zip(force.par_iter_mut())
+        .enumerate()
         .with_min_len(2048)
-        .for_each(|(((x, v), vp), (f, im))| {
-            let half_kick = *f * (0.5 * dt * im);
+        .map(|(i, (((x, v), vp), f))| {
+            let half_kick = *f * (0.5 * dt * inv_mass[i]);
             *v += half_kick;
             *vp = *v + half_kick;
             *x = domain.wrap(*x + *v * dt);
-        });
+            *f = own_force(domain, *x, *vp, body_force[i], drag[i], radius[i], wall_stiffness[i], wall_damping[i]);
+            reference.get(i).map_or(f64::INFINITY, |r| x.distance_squared(*r))
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+/// Body, drag and wall forces on one particle [N].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn own_force(domain: &Domain, x: DVec3, v: DVec3, body: f64, drag: f64, r: f64, k: f64, g: f64) -> DVec3 {
+    DVec3::new(0.0, 0.0, body) - drag * v + domain.wall_force(x, v, r, k, g)
+}
+
+/// Sets `force` to the body, drag and wall forces at the present state (the start of a run).
+pub fn own_forces(state: &mut State, domain: &Domain) {
+    for i in 0..state.len() {
+        state.force[i] = own_force(
+            domain,
+            state.position[i],
+            state.predicted_velocity[i],
+            state.body_force[i],
+            state.drag[i],
+            state.radius[i],
+            state.wall_stiffness[i],
+            state.wall_damping[i],
+        );
+    }
 }
 
 /// Second half kick: v += f/m dt/2.

@@ -60,7 +60,8 @@ impl Simulation {
             stage_times: StageTimes::default(),
         };
         sim.refresh();
-        forces::evaluate(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
+        integrate::own_forces(&mut sim.state, &sim.domain);
+        forces::add_pair_forces(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
         Ok(sim)
     }
 
@@ -95,13 +96,13 @@ impl Simulation {
     pub fn advance(&mut self) {
         let dt = self.model.dt;
         let t0 = Instant::now();
-        integrate::kick_drift(&mut self.state, &self.domain, dt);
+        let moved = integrate::kick_drift(&mut self.state, &self.domain, dt, self.neighbours.reference());
         let t1 = Instant::now();
-        if self.neighbours.is_stale(&self.state) {
+        if self.neighbours.is_stale(moved) {
             self.refresh();
         }
         let t2 = Instant::now();
-        forces::evaluate(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
+        forces::add_pair_forces(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
         let t3 = Instant::now();
         integrate::kick(&mut self.state, dt);
         let t4 = Instant::now();

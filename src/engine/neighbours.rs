@@ -48,16 +48,15 @@ impl NeighbourList {
         NeighbourList { skin, ..Default::default() }
     }
 
-    /// Whether some particle has moved more than half the skin since the last build.
-    pub fn is_stale(&self, state: &State) -> bool {
-        let limit = 0.25 * self.skin * self.skin;
-        self.reference.len() != state.len()
-            || state
-                .position
-                .par_iter()
-                .zip(&self.reference)
-                .with_min_len(4096)
-                .any(|(p, r)| p.distance_squared(*r) > limit)
+    /// Positions at the last build [m].
+    pub fn reference(&self) -> &[DVec3] {
+        &self.reference
+    }
+
+    /// Whether a largest squared displacement `moved` [m^2] since the last build calls for a
+    /// rebuild: some particle has moved more than half the skin.
+    pub fn is_stale(&self, moved: f64) -> bool {
+        moved > 0.25 * self.skin * self.skin
     }
 
     /// Sorts the particles by cell and rebuilds the list.
