@@ -22,9 +22,9 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
     let r = d.length();
     let gap = r - p.radius_sum;
     // Half the pairs of a dense bed touch: a select, not a branch, keeps the loop from
-    // mispredicting on every other pair.
-    let normal = d / r;
-    let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(normal);
+    // mispredicting on every other pair. One division serves the normal and the speed.
+    let inv_r = 1.0 / r;
+    let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(d) * inv_r;
     let contact = p.stiffness * -gap + p.damping * approach - p.adhesion_in_contact;
     let mut repulsion = if gap < 0.0 { contact } else { 0.0 };
     if gap >= 0.0 && gap < p.cutoff {
@@ -32,7 +32,7 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
             repulsion = -law.adhesion(gap);
         }
     }
-    -repulsion * normal
+    d * (-repulsion * inv_r)
 }
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
