@@ -29,7 +29,8 @@ pub struct Args {
     /// Recording to write [default: recordings/<scene>-<timestamp>.mcap]; never overwritten.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Worker threads [default: all cores]; the result does not depend on it.
+    /// Worker threads [default: all cores from 5,000 particles, one below, where sharing the
+    /// work costs more than it gains]; the result does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// Stop at this simulated time [s] instead of the scene's duration.
@@ -66,6 +67,10 @@ pub struct Args {
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
+/// Below this many particles a run uses one thread unless told otherwise: the quick scene
+/// (200 particles) takes 15 s on one thread and 22 s on two here.
+const SMALL_SCENE: usize = 5000;
+
 pub fn main(args: Args) -> Result<ExitCode> {
     let (scene, seeded, resume_from) = match (&args.scene, &args.resume) {
         (Some(path), None) => {
@@ -80,7 +85,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = args.threads.unwrap_or_else(|| {
+        if seeded.len() < SMALL_SCENE { 1 } else { std::thread::available_parallelism().map_or(1, |n| n.get()) }
+    });
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let dt = model.dt;
     let mut sim = pool.install(|| match &resume_from {

@@ -35,10 +35,14 @@ pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize
     d * (-repulsion * inv_r)
 }
 
+/// Fewer pairs than this are summed on one thread whatever the pool size.
+const PARALLEL_MIN_PAIRS: usize = 16_384;
+
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
 /// `integrate::kick_drift`), using `pair_slots` as scratch.
 pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
-    if rayon::current_num_threads() == 1 {
+    // Both paths give the same bits; the parallel one pays off only with work to share.
+    if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
         let mut force = std::mem::take(&mut state.force);
         // The first particle's sum stays in a register across its run of pairs, instead of
         // a store and reload per pair; the additions are the same, in the same order.
