@@ -271,3 +271,21 @@ fn periodic_sides_wrap_positions_and_pairs() {
     let x = sim.frame().position[0][0];
     assert!(x < 3e-6 && x >= 0.0, "wrapped to {x:e}");
 }
+
+/// The parallel force path (slots gathered through the incidence list) against the serial
+/// scatter, on the adhesive bed of 7,200 particles and about 24,000 pairs.
+#[test]
+fn the_parallel_force_path_matches_the_serial_one_bit_for_bit() {
+    let path = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+            let (_, mut sim) = simulation(&path);
+            assert!(sim.neighbours.len() > 20_000, "too few pairs for the parallel path");
+            run_steps(&mut sim, 300);
+            sim.frame()
+        })
+    };
+    let one = run(1);
+    assert!(one.contacts.iter().any(|c| c.adhesion > 0.0));
+    assert_eq!(one, run(2));
+}
