@@ -76,6 +76,8 @@ pub struct Model {
     /// Adhesion cutoff gap per pair of materials [m]; zero when adhesion is off.
     cutoffs: Vec<f64>,
     pub safety_factor: f64,
+    /// Factor on every particle's inertia (not its weight): `time.mass_scale`.
+    pub mass_scale: f64,
     /// min t_c / c over the scene's pairs and walls [s].
     pub dt_stable: f64,
     pub critical: CriticalPair,
@@ -112,6 +114,7 @@ impl Model {
             pairs,
             cutoffs: vec![0.0; n * n],
             safety_factor: spec.time.safety_factor.unwrap_or(10.0),
+            mass_scale: spec.time.mass_scale.unwrap_or(1.0),
             dt_stable: f64::INFINITY,
             critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
             dt: 0.0,
@@ -189,7 +192,7 @@ impl Model {
             for &r in &samples(mi) {
                 let wall =
                     model.wall_contact(mi, r).map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
-                let tc = wall.collision_time(model.mass(mi, r));
+                let tc = wall.collision_time(model.inertial_mass(mi, r));
                 if tc < model.critical.collision_time {
                     model.critical = CriticalPair {
                         description: format!(
@@ -234,6 +237,11 @@ impl Model {
         self.cutoffs.iter().copied().fold(0.0, f64::max)
     }
 
+    /// Inertial mass the integrator uses [kg]: the true mass times `mass_scale`.
+    pub fn inertial_mass(&self, m: usize, r: f64) -> f64 {
+        self.mass_scale * self.mass(m, r)
+    }
+
     /// Mass of a sphere of material `m` and radius `r` [kg].
     pub fn mass(&self, m: usize, r: f64) -> f64 {
         4.0 / 3.0 * PI * r.powi(3) * self.materials[m].density
@@ -248,7 +256,7 @@ impl Model {
     /// The interaction of particles of materials `mi`, `mj` and radii `ri`, `rj` [m].
     pub fn contact(&self, mi: usize, mj: usize, ri: f64, rj: f64) -> Result<Interaction, NoStiffness> {
         let pair = self.pair(mi, mj);
-        let m_eff = effective_mass(self.mass(mi, ri), self.mass(mj, rj));
+        let m_eff = effective_mass(self.inertial_mass(mi, ri), self.inertial_mass(mj, rj));
         let adhesion =
             self.terms.any().then(|| Adhesion::new(pair.surface_forces(ri, rj, self.terms), self.cutoff(mi, mj)));
         Ok(Interaction { adhesion, contact: self.rules.contact(pair, ri, rj, m_eff)?, effective_mass: m_eff })
@@ -257,6 +265,6 @@ impl Model {
     /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
     /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
     pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {
-        self.rules.contact(self.pair(m, m), r, r, self.mass(m, r))
+        self.rules.contact(self.pair(m, m), r, r, self.inertial_mass(m, r))
     }
 }

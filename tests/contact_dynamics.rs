@@ -113,3 +113,45 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
         assert_relative_eq!(v_after / v, e, max_relative = 0.01);
     }
 }
+
+/// Mass scaling: dt grows as sqrt(M), the restitution and the terminal settling speed stay.
+#[test]
+fn mass_scaling_keeps_restitution_and_settling_speed_and_lengthens_dt() {
+    let r = 2e-6;
+    let settle = |mass_scale: f64| {
+        let rows = [([20e-6, 20e-6, 60e-6], r, 1)];
+        let path = common::write_scene(
+            "mass-scale",
+            &format!(
+                "[box]\nsize_um = [40.0, 40.0, 80.0]\n[start]\ncsv = \"start.csv\"\n[time]\nduration_s = 1.0\nmass_scale = {mass_scale}\n"
+            ),
+            Some(&csv(&rows)),
+        );
+        let (_, mut sim) = simulation(&path);
+        let tau = mass_scale * cemdem::physics::drag::relaxation_time(3267.0, r, 1e-3);
+        let steps = (20.0 * tau / sim.model.dt) as u64;
+        run_steps(&mut sim, steps);
+        (sim.model.dt, sim.frame().velocity[0][2])
+    };
+    let (dt1, v1) = settle(1.0);
+    let (dt100, v100) = settle(100.0);
+    let stokes = cemdem::physics::drag::settling_speed(3267.0, 0.0, r, 1e-3, 9.81);
+    assert_relative_eq!(dt100 / dt1, 10.0, max_relative = 1e-9);
+    assert_relative_eq!(-v1, stokes, max_relative = 1e-6);
+    assert_relative_eq!(-v100, stokes, max_relative = 1e-6);
+
+    let (r1, r2, v, e) = (1e-6, 2e-6, 1e-3, 0.3);
+    let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
+    let path = pair_scene("mass-scale-e", r1, r2, 1e-9, &forces, &format!("[contact]\nrestitution = {e}"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("duration_s = 1.0", "duration_s = 1.0\nsafety_factor = 400.0\nmass_scale = 100.0");
+    std::fs::write(&path, text).unwrap();
+    let (_, mut sim) = simulation(&path);
+    let i1 = sim.state.id.iter().position(|&i| i == 1).unwrap();
+    sim.state.velocity[i1].x = -v;
+    run_steps(&mut sim, 3000);
+    let f = sim.frame();
+    assert!(f.contacts.is_empty(), "the pair has separated");
+    assert_relative_eq!((f.velocity[1][0] - f.velocity[0][0]) / v, e, max_relative = 0.01);
+}

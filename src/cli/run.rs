@@ -253,6 +253,7 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("dt_s", format!("{:e}", m.dt));
     put("dt_stable_s", format!("{:e}", m.dt_stable));
     put("safety_factor", m.safety_factor.to_string());
+    put("mass_scale", m.mass_scale.to_string());
     put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));

@@ -20,7 +20,7 @@ pub struct State {
     /// Radius [m].
     pub radius: Vec<f64>,
     pub material: Vec<u16>,
-    /// 1 / mass [1/kg].
+    /// 1 / inertial mass (true mass times `time.mass_scale`) [1/kg].
     pub inv_mass: Vec<f64>,
     /// Stokes drag coefficient 6 pi eta R [kg/s], zero with drag off.
     pub drag: Vec<f64>,
@@ -44,7 +44,7 @@ impl State {
             s.force.push(DVec3::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);
-            s.inv_mass.push(1.0 / model.mass(p.material, p.radius));
+            s.inv_mass.push(1.0 / model.inertial_mass(p.material, p.radius));
             s.drag.push(if model.drag {
                 crate::physics::drag::stokes_coefficient(model.fluid.viscosity, p.radius)
             } else {

@@ -280,6 +280,9 @@ impl Validator<'_> {
         if let Some(dt) = spec.time.dt_s {
             self.positive("time.dt_s", dt)?;
         }
+        if let Some(m) = spec.time.mass_scale {
+            self.at_least("time.mass_scale", m, 1.0)?;
+        }
         self.positive("output.frame_interval_s", spec.output.frame_interval_s)?;
         if let Some(l) = spec.output.live_interval_s {
             self.positive("output.live_interval_s", l)?;

@@ -180,6 +180,13 @@ pub struct TimeSpec {
     pub dt_s: Option<f64>,
     #[serde(default)]
     pub allow_unstable_dt: bool,
+    /// Regime option: multiply every particle's inertia (not its weight or drag) by this factor
+    /// [-], default 1. The collision times, and so the stable dt, grow as its square root; the
+    /// Stokes relaxation time 2 rho R^2 / (9 eta) grows in proportion, and stays negligible
+    /// while it is short against the settling (4.6e-7 s at R = 0.8 um unscaled). Terminal
+    /// settling speeds are unchanged; impacts carry more momentum, so contact and barrier
+    /// crossing statistics change: measure the packing error before relying on it.
+    pub mass_scale: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
