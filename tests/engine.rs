@@ -122,6 +122,10 @@ fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
     std::fs::write(&path, format!("{ADHESIVE_BED}\n{bad_eps}")).unwrap();
     let err = Scene::load(&path).unwrap_err().to_string();
     assert!(err.contains("material[1].permittivity (clinker): must be a finite number >= 1"), "{err}");
+    let bad_n = common::FLUID_AND_MATERIALS.replacen("refractive_index = 1.60", "refractive_index = 0.9", 1);
+    std::fs::write(&path, format!("{ADHESIVE_BED}\n{bad_n}")).unwrap();
+    let err = Scene::load(&path).unwrap_err().to_string();
+    assert!(err.contains("material[2].refractive_index (limestone): must be a finite number >= 1"), "{err}");
     let err = scene_error(
         &ADHESIVE_BED.replace("[box]", "[start]\ncsv = \"start.csv\"\n[box]"),
         Some("x_m,y_m,z_m,radius_m,material\n1e-6,1e-6,1e-6,-2e-6,1\n"),
