@@ -17,11 +17,6 @@ impl SurfaceForces {
     pub fn adhesion(&self, gap: f64) -> f64 {
         -self.force(gap)
     }
-
-    /// Whether any term is switched on.
-    pub fn is_active(&self) -> bool {
-        self.van_der_waals.is_some() || self.double_layer.is_some()
-    }
 }
 
 impl GapLaw for SurfaceForces {
