@@ -63,7 +63,7 @@ fn laws(scene: &Scene, model: &Model, json: bool) -> Result<ExitCode> {
     let Some(adhesion) = inter.adhesion else { anyhow::bail!("the scene has adhesion switched off") };
     let cutoff = adhesion.cutoff;
     let gaps: Vec<f64> = (0..1000).map(|i| cutoff * (i as f64 + 0.5) / 1000.0).collect();
-    let vdw = adhesion.bare.van_der_waals.expect("van der Waals on");
+    let Some(vdw) = adhesion.bare.van_der_waals else { anyhow::bail!("--laws needs van der Waals switched on") };
     let applied = time_ns(&gaps, |d| adhesion.adhesion(d));
     let vdw_ns = time_ns(&gaps, |d| vdw.attraction(d));
     let setup = time_ns(&gaps[..50], |d| model.contact(0, 0, r, r + d).map_or(0.0, |c| c.contact.stiffness));

@@ -61,6 +61,9 @@ pub fn decode(cloud: &PointCloud) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[
     };
     let names = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"];
     let offsets: Vec<usize> = names.iter().map(|n| offset(n)).collect::<Result<_, _>>()?;
+    if let Some(o) = offsets.iter().find(|&&o| o + 8 > stride) {
+        return Err(format!("point cloud field at byte {o} does not fit its stride {stride}"));
+    }
     if stride == 0 || cloud.data.len() % stride != 0 {
         return Err(format!("point cloud data of {} bytes is not a multiple of its stride {stride}", cloud.data.len()));
     }
