@@ -169,10 +169,12 @@ pub fn run(
             }
         }
         if sim.step % CHECK_EVERY == 0 || archive_now {
-            largest = largest.max(watchdog::largest_overlap(sim).0);
-            if let Err(alarm) = watchdog::check(sim, &scene.spec.watchdog) {
-                end = End::Alarm(alarm);
-                break;
+            match watchdog::check(sim, &scene.spec.watchdog) {
+                Ok(ratio) => largest = largest.max(ratio),
+                Err(alarm) => {
+                    end = End::Alarm(alarm);
+                    break;
+                }
             }
             if let Some(settle) = &scene.spec.settle {
                 let calm = sim.state.kinetic_energy() < settle.kinetic_energy_j

@@ -19,8 +19,9 @@ pub enum Alarm {
     Speed { step: u64, id: u32, speed: f64, limit: f64 },
 }
 
-/// Checks the state now. Returns the first alarm in particle order.
-pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<(), Alarm> {
+/// Checks the state now. Returns the largest overlap over R_min, or the first alarm in
+/// particle order.
+pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<f64, Alarm> {
     let st = &sim.state;
     for i in 0..st.len() {
         let (p, v) = (st.position[i], st.velocity[i]);
@@ -36,7 +37,7 @@ pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<(), Alarm> {
     if ratio > spec.max_overlap_over_rmin {
         return Err(Alarm::Overlap { step: sim.step, a, b, ratio, limit: spec.max_overlap_over_rmin });
     }
-    Ok(())
+    Ok(ratio)
 }
 
 /// Largest overlap divided by the smaller radius of its pair, and the pair's ids.
