@@ -122,8 +122,9 @@ impl NeighbourList {
                                     continue;
                                 }
                                 let cutoff = model.cutoff(st.material[a] as usize, st.material[b] as usize);
-                                let gap = domain.separation(pa, st.position[b]).length() - st.radius[a] - st.radius[b];
-                                if gap < cutoff + skin {
+                                // gap < cutoff + skin, compared squared: no root per candidate.
+                                let reach = st.radius[a] + st.radius[b] + cutoff + skin;
+                                if domain.separation(pa, st.position[b]).length_squared() < reach * reach {
                                     found.push(b as u32);
                                 }
                             }
