@@ -176,9 +176,9 @@ pub fn run(
                     break;
                 }
             }
+            let kinetic_energy = sim.state.kinetic_energy();
             if let Some(settle) = &scene.spec.settle {
-                let calm = sim.state.kinetic_energy() < settle.kinetic_energy_j
-                    && sim.state.max_speed() < settle.max_speed_m_per_s;
+                let calm = kinetic_energy < settle.kinetic_energy_j && sim.state.max_speed() < settle.max_speed_m_per_s;
                 quiet_since = if calm { quiet_since.or(Some(sim.time)) } else { None };
                 if quiet_since.is_some_and(|t0| sim.time - t0 >= settle.hold_s) {
                     end = End::Settled;
@@ -189,7 +189,7 @@ pub fn run(
                 step: sim.step,
                 end_step,
                 time: sim.time,
-                kinetic_energy: sim.state.kinetic_energy(),
+                kinetic_energy,
                 contacts,
                 started,
                 first_step,

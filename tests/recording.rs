@@ -74,16 +74,8 @@ fn a_recording_decodes_back_to_the_simulated_state_exactly() {
     let path = common::write_scene("roundtrip", SCENE, None);
     let (scene, mut sim) = common::simulation(&path);
     let out = path.with_file_name("run.mcap");
-    let header = cemdem::record::RunHeader {
-        scene_name: scene.name.clone(),
-        scene_file: "scene.toml".into(),
-        scene_source: scene.source.clone(),
-        attachments: vec![],
-        metadata: [("seed".to_string(), "11".to_string())].into(),
-        particles: sim.particles(),
-        material_names: scene.materials.iter().map(|m| m.name.clone()).collect(),
-        box_size: scene.box_size,
-    };
+    let mut header = cemdem::record::RunHeader::new(&scene, sim.particles());
+    header.metadata.insert("seed".into(), "11".into());
     let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header).unwrap())];
     let captured = Arc::new(std::sync::Mutex::new(Vec::new()));
     let mut capture: Vec<Box<dyn Observer>> = vec![Box::new(Capture(captured.clone()))];

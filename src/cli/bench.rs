@@ -9,7 +9,6 @@ use cemdem::runner;
 use cemdem::scene::Scene;
 use cemdem::scene::insertion::insert;
 use serde_json::json;
-use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -111,16 +110,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let out = std::env::temp_dir().join(format!("cemdem-bench-{}.mcap", std::process::id()));
     let mut archive: Vec<Box<dyn Observer>> = Vec::new();
     if !args.no_record {
-        let header = RunHeader {
-            scene_name: scene.name.clone(),
-            scene_file: "scene.toml".into(),
-            scene_source: scene.source.clone(),
-            attachments: Vec::new(),
-            metadata: BTreeMap::new(),
-            particles: sim.particles(),
-            material_names: scene.materials.iter().map(|m| m.name.clone()).collect(),
-            box_size: scene.box_size,
-        };
+        let header = RunHeader::new(&scene, sim.particles());
         archive.push(Box::new(McapRecorder::create(&out, &header)?));
     }
     let end = sim.step + args.steps;

@@ -4,7 +4,6 @@ use anyhow::{Result, bail};
 use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
-use cemdem::record::RunHeader;
 use cemdem::record::reader::{self, Recording};
 use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, Sink};
 use rayon::prelude::*;
@@ -278,17 +277,8 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
         let mut failure = None;
         reader::read(path, |rec, frame| {
             if !logged {
-                let header = RunHeader {
-                    scene_name: rec.metadata.get("scene_name").cloned().unwrap_or_default(),
-                    scene_file: String::new(),
-                    scene_source: String::new(),
-                    attachments: Vec::new(),
-                    metadata: Default::default(),
-                    particles: rec.particles.clone(),
-                    material_names: rec.material_names.clone(),
-                    box_size: rec.box_size,
-                };
-                if let Err(e) = rerun_stream::log_static(&rec_stream, &header) {
+                if let Err(e) = rerun_stream::log_static(&rec_stream, &rec.particles, &rec.material_names, rec.box_size)
+                {
                     failure = Some(e);
                     return ControlFlow::Break(());
                 }

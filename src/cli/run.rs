@@ -68,7 +68,7 @@ pub struct Args {
 static STOP: AtomicBool = AtomicBool::new(false);
 
 /// Below this many particles a run uses one thread unless told otherwise: the quick scene
-/// (200 particles) takes 15 s on one thread and 22 s on two here.
+/// (200 particles) took 15 s with `--threads 1` and 22 s with `--threads 2` on the 2-vCPU VM.
 const SMALL_SCENE: usize = 5000;
 
 pub fn main(args: Args) -> Result<ExitCode> {
@@ -285,16 +285,10 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
             attachments.push((start.csv.clone(), data));
         }
     }
-    RunHeader {
-        scene_name: scene.name.clone(),
-        scene_file: scene.path.file_name().map_or("scene.toml".into(), |n| n.to_string_lossy().into_owned()),
-        scene_source: scene.source.clone(),
-        attachments,
-        metadata: meta,
-        particles: sim.particles(),
-        material_names: m.materials.iter().map(|x| x.name.clone()).collect(),
-        box_size: scene.box_size,
-    }
+    let mut header = RunHeader::new(scene, sim.particles());
+    header.attachments = attachments;
+    header.metadata = meta;
+    header
 }
 
 /// Opens the live Rerun stream the arguments ask for; returns the web server to keep alive.

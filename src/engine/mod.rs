@@ -39,14 +39,27 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// A simulation of `particles` at rest, with forces evaluated.
+    /// A simulation of `particles`, with forces evaluated.
     pub fn new(
         scene: &Scene,
         model: Model,
         particles: &[Seeded],
     ) -> Result<Simulation, crate::physics::pair::NoStiffness> {
+        let mut sim = Simulation::assemble(scene, model, particles)?;
+        sim.refresh();
+        integrate::own_forces(&mut sim.state, &sim.domain);
+        forces::add_pair_forces(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
+        Ok(sim)
+    }
+
+    /// The state of `particles` with no neighbour list and no forces yet.
+    fn assemble(
+        scene: &Scene,
+        model: Model,
+        particles: &[Seeded],
+    ) -> Result<Simulation, crate::physics::pair::NoStiffness> {
         let state = State::new(&model, particles)?;
-        let mut sim = Simulation {
+        Ok(Simulation {
             domain: Domain {
                 size: DVec3::from_array(scene.box_size),
                 periodic_sides: scene.spec.domain.periodic_sides,
@@ -58,21 +71,18 @@ impl Simulation {
             step: 0,
             time: 0.0,
             stage_times: StageTimes::default(),
-        };
-        sim.refresh();
-        integrate::own_forces(&mut sim.state, &sim.domain);
-        forces::add_pair_forces(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
-        Ok(sim)
+        })
     }
 
-    /// Continues from a recorded frame: positions, velocities and forces exactly as recorded.
+    /// Continues from a recorded frame: positions, velocities and forces exactly as recorded,
+    /// the forces not re-evaluated (they came from the half-step velocities of the original run).
     pub fn resume(
         scene: &Scene,
         model: Model,
         particles: &[Seeded],
         frame: &Frame,
     ) -> Result<Simulation, crate::physics::pair::NoStiffness> {
-        let mut sim = Simulation::new(scene, model, particles)?;
+        let mut sim = Simulation::assemble(scene, model, particles)?;
         let st = &mut sim.state;
         for i in 0..st.len() {
             let id = st.id[i] as usize;
@@ -116,17 +126,7 @@ impl Simulation {
 
     /// Bytes the engine holds for its particles and neighbour list.
     pub fn memory_bytes(&self) -> usize {
-        let st = &self.state;
-        let per_particle = 4 * std::mem::size_of::<DVec3>() + 6 * std::mem::size_of::<f64>() + 6;
-        let list = &self.neighbours;
-        st.len() * per_particle
-            + list.len()
-                * (8 + std::mem::size_of::<neighbours::PairParams>()
-                    + std::mem::size_of::<Option<crate::physics::adhesion::Adhesion>>()
-                    + 8
-                    + std::mem::size_of::<DVec3>())
-            + list.start.len() * 4
-            + st.len() * std::mem::size_of::<DVec3>()
+        self.state.bytes() + self.neighbours.bytes() + self.pair_slots.capacity() * std::mem::size_of::<DVec3>()
     }
 
     pub fn particles(&self) -> Particles {

@@ -197,6 +197,21 @@ impl NeighbourList {
         self.first.len()
     }
 
+    /// Bytes held by the list.
+    pub fn bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        b(&self.first)
+            + b(&self.second)
+            + b(&self.params)
+            + b(&self.laws)
+            + b(&self.start)
+            + b(&self.first_start)
+            + b(&self.incident)
+            + b(&self.reference)
+    }
+
     pub fn is_empty(&self) -> bool {
         self.first.is_empty()
     }

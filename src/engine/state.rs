@@ -84,6 +84,25 @@ impl State {
         apply(&mut self.wall_damping, order);
     }
 
+    /// Bytes held by the arrays.
+    pub fn bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        b(&self.id)
+            + b(&self.position)
+            + b(&self.velocity)
+            + b(&self.predicted_velocity)
+            + b(&self.force)
+            + b(&self.radius)
+            + b(&self.material)
+            + b(&self.inv_mass)
+            + b(&self.drag)
+            + b(&self.body_force)
+            + b(&self.wall_stiffness)
+            + b(&self.wall_damping)
+    }
+
     /// Kinetic energy sum m v^2 / 2 [J].
     pub fn kinetic_energy(&self) -> f64 {
         self.velocity.iter().zip(&self.inv_mass).map(|(v, im)| 0.5 * v.length_squared() / im).sum()

@@ -29,6 +29,23 @@ pub struct RunHeader {
     pub box_size: [f64; 3],
 }
 
+impl RunHeader {
+    /// The header of a run of `scene` with `particles`: the scene attached, no other
+    /// attachment, no metadata yet.
+    pub fn new(scene: &crate::scene::Scene, particles: Particles) -> RunHeader {
+        RunHeader {
+            scene_name: scene.name.clone(),
+            scene_file: scene.path.file_name().map_or("scene.toml".into(), |n| n.to_string_lossy().into_owned()),
+            scene_source: scene.source.clone(),
+            attachments: Vec::new(),
+            metadata: BTreeMap::new(),
+            particles,
+            material_names: scene.materials.iter().map(|m| m.name.clone()).collect(),
+            box_size: scene.box_size,
+        }
+    }
+}
+
 /// Statistics of one frame, computed once and shared by every observer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameStats {

@@ -64,7 +64,7 @@ pub struct RerunStream {
 
 impl RerunStream {
     pub fn start(rec: RecordingStream, header: &RunHeader) -> Result<RerunStream> {
-        log_static(&rec, header)?;
+        log_static(&rec, &header.particles, &header.material_names, header.box_size)?;
         let particles = header.particles.clone();
         let (tx, rx) = bounded::<Msg>(2);
         let handle = std::thread::Builder::new().name("rerun-stream".into()).spawn(move || {
@@ -122,9 +122,13 @@ impl Drop for RerunStream {
 }
 
 /// Logs what does not change: material classes, the box, particle radii and classes.
-pub fn log_static(rec: &RecordingStream, header: &RunHeader) -> Result<()> {
-    let classes: Vec<(u16, String, rerun::Rgba32)> = header
-        .material_names
+pub fn log_static(
+    rec: &RecordingStream,
+    particles: &Particles,
+    material_names: &[String],
+    box_size: [f64; 3],
+) -> Result<()> {
+    let classes: Vec<(u16, String, rerun::Rgba32)> = material_names
         .iter()
         .enumerate()
         .map(|(i, n)| {
@@ -133,13 +137,13 @@ pub fn log_static(rec: &RecordingStream, header: &RunHeader) -> Result<()> {
         })
         .collect();
     rec.log_static("/", &rerun::AnnotationContext::new(classes.iter().map(|(i, n, c)| (*i, n.as_str(), *c))))?;
-    let s = header.box_size.map(|x| x as f32);
+    let s = box_size.map(|x| x as f32);
     rec.log_static("box", &rerun::Boxes3D::from_mins_and_sizes([[0.0, 0.0, 0.0]], [s]))?;
     rec.log_static(
         "particles",
         &rerun::Points3D::update_fields()
-            .with_radii(header.particles.radius.iter().map(|&r| r as f32))
-            .with_class_ids(header.particles.material.iter().copied()),
+            .with_radii(particles.radius.iter().map(|&r| r as f32))
+            .with_class_ids(particles.material.iter().copied()),
     )?;
     Ok(())
 }
