@@ -25,8 +25,22 @@ enum Command {
     Bench(cli::bench::Args),
 }
 
+/// Commands that only print end quietly when their reader goes away (`cemdem info f | head`),
+/// as other Unix tools do, instead of panicking on the broken pipe. Commands that run or stream
+/// keep Rust's ignored SIGPIPE so that a viewer disconnecting cannot kill a run mid-recording.
+fn exit_quietly_on_broken_pipe() {
+    // SAFETY: called before any other thread exists; restores the default disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
-    let result = match Cli::parse().command {
+    let command = Cli::parse().command;
+    if matches!(command, Command::Forces(_) | Command::Info(_)) {
+        exit_quietly_on_broken_pipe();
+    }
+    let result = match command {
         Command::Forces(a) => cli::forces::main(a),
         Command::Run(a) => cli::run::main(a),
         Command::Replay(a) => cli::replay::main(a),

@@ -10,6 +10,7 @@
 
 use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
+use crate::physics::drag::stokes_coefficient;
 use crate::physics::material::{Fluid, Material};
 use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
 use crate::scene::{CutoffRule, Scene};
@@ -78,6 +79,8 @@ pub struct Model {
     pub safety_factor: f64,
     /// Factor on every particle's inertia (not its weight): `time.mass_scale`.
     pub mass_scale: f64,
+    /// Least Stokes relaxation time the inertia is raised to [s]: `time.stokes_time_floor_s`.
+    pub stokes_time_floor: Option<f64>,
     /// min t_c / c over the scene's pairs and walls [s].
     pub dt_stable: f64,
     pub critical: CriticalPair,
@@ -115,6 +118,7 @@ impl Model {
             cutoffs: vec![0.0; n * n],
             safety_factor: spec.time.safety_factor.unwrap_or(10.0),
             mass_scale: spec.time.mass_scale.unwrap_or(1.0),
+            stokes_time_floor: spec.time.stokes_time_floor_s,
             dt_stable: f64::INFINITY,
             critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
             dt: 0.0,
@@ -237,9 +241,11 @@ impl Model {
         self.cutoffs.iter().copied().fold(0.0, f64::max)
     }
 
-    /// Inertial mass the integrator uses [kg]: the true mass times `mass_scale`.
+    /// Inertial mass the integrator uses [kg]: the true mass times `mass_scale`, raised to
+    /// 6 pi eta R tau where a Stokes time floor tau is set.
     pub fn inertial_mass(&self, m: usize, r: f64) -> f64 {
-        self.mass_scale * self.mass(m, r)
+        let scaled = self.mass_scale * self.mass(m, r);
+        self.stokes_time_floor.map_or(scaled, |tau| scaled.max(stokes_coefficient(self.fluid.viscosity, r) * tau))
     }
 
     /// Mass of a sphere of material `m` and radius `r` [kg].

@@ -155,3 +155,46 @@ fn mass_scaling_keeps_restitution_and_settling_speed_and_lengthens_dt() {
     assert!(f.contacts.is_empty(), "the pair has separated");
     assert_relative_eq!((f.velocity[1][0] - f.velocity[0][0]) / v, e, max_relative = 0.01);
 }
+
+/// The Stokes time floor: the finest particle's inertia is raised to 6 pi eta R tau, the
+/// coarsest keeps its own; dt grows as the square root of the finest pair's mass gain, and
+/// every terminal settling speed stays.
+#[test]
+fn stokes_time_floor_raises_only_the_fine_inertia_and_keeps_settling_speeds() {
+    use cemdem::physics::drag::{relaxation_time, settling_speed, stokes_coefficient};
+    let (fine, coarse) = (0.8e-6, 7.5e-6);
+    let tau_coarse = relaxation_time(3267.0, coarse, 1e-3);
+    let run = |floor: Option<f64>| {
+        let rows = [([30e-6, 40e-6, 60e-6], fine, 1), ([60e-6, 40e-6, 60e-6], coarse, 1)];
+        let floor = floor.map_or(String::new(), |t| format!("stokes_time_floor_s = {t:e}\n"));
+        let path = common::write_scene(
+            "stokes-floor",
+            &format!(
+                "[box]\nsize_um = [90.0, 80.0, 120.0]\n[start]\ncsv = \"start.csv\"\n[time]\nduration_s = 1.0\n{floor}"
+            ),
+            Some(&csv(&rows)),
+        );
+        let (_, mut sim) = simulation(&path);
+        let inertia: Vec<f64> =
+            (0..2).map(|id| 1.0 / sim.state.inv_mass[sim.state.id.iter().position(|&i| i == id).unwrap()]).collect();
+        let steps = (20.0 * tau_coarse / sim.model.dt) as u64;
+        run_steps(&mut sim, steps);
+        let f = sim.frame();
+        (sim.model.dt, inertia, [f.velocity[0][2], f.velocity[1][2]], sim.model.mass(0, fine))
+    };
+    let (dt0, m0, v0, m_fine) = run(None);
+    let (dt1, m1, v1, _) = run(Some(tau_coarse));
+    let raised = stokes_coefficient(1e-3, fine) * tau_coarse;
+    assert_relative_eq!(m0[0], m_fine, max_relative = 1e-12);
+    assert_relative_eq!(m1[0], raised, max_relative = 1e-12);
+    assert_relative_eq!(m1[1], m0[1], max_relative = 1e-12);
+    // Every time scale grows at most as the square root of the largest gain in mass; the
+    // fine pairs that set dt gain nearly that much, until a mixed pair takes over.
+    let gain = dt1 / dt0;
+    assert!(gain > 9.0 && gain <= (raised / m_fine).sqrt() * (1.0 + 1e-9), "dt gain {gain}");
+    for (k, r) in [(0, fine), (1, coarse)] {
+        let stokes = settling_speed(3267.0, 0.0, r, 1e-3, 9.81);
+        assert_relative_eq!(-v0[k], stokes, max_relative = 1e-6);
+        assert_relative_eq!(-v1[k], stokes, max_relative = 1e-6);
+    }
+}

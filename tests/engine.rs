@@ -85,7 +85,7 @@ fn scene_error(body: &str, csv_text: Option<&str>) -> String {
 
 #[test]
 fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
-    let cases: [(String, &str); 8] = [
+    let cases: [(String, &str); 9] = [
         (ADHESIVE_BED.replace("seed = 3", "seed = 3\ncolour = \"red\""), "unknown field `colour`"),
         (ADHESIVE_BED.replace("count = 60", "count = -5"), "particles[1].count: must be >= 0"),
         (
@@ -108,6 +108,12 @@ fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
         (
             ADHESIVE_BED.replace("[box]", "[contact]\nrestitution = 1.5\n[box]"),
             "contact.restitution: must be in (0, 1]",
+        ),
+        (
+            ADHESIVE_BED
+                .replace("[box]", "[forces]\ndrag = false\n[box]")
+                .replace("duration_s = 1.0", "duration_s = 1.0\nstokes_time_floor_s = 1e-5"),
+            "time.stokes_time_floor_s: needs forces.drag = true",
         ),
     ];
     for (body, expected) in &cases {
@@ -292,4 +298,29 @@ fn the_parallel_force_path_matches_the_serial_one_bit_for_bit() {
     let one = run(1);
     assert!(one.contacts.iter().any(|c| c.adhesion > 0.0));
     assert_eq!(one, run(2));
+}
+
+#[test]
+fn overrides_set_and_remove_scene_values_and_name_bad_keys() {
+    let path =
+        write_scene("overrides", &ADHESIVE_BED.replace("duration_s = 1.0", "duration_s = 1.0\ndt_s = 1e-9"), None);
+    let sets = |s: &[&str]| s.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let scene =
+        Scene::load_with(&path, &sets(&["particles.1.count=4", "time.dt_s=", "seed=9", "name=\"mix B\""])).unwrap();
+    assert_eq!(scene.spec.particles[1].count, 4);
+    assert_eq!(scene.spec.time.dt_s, None);
+    assert_eq!(scene.spec.seed, 9);
+    assert_eq!(scene.name, "mix B");
+    // The scene keeps the text that ran, so a recording's attachment reproduces it.
+    let again = Scene::parse(&path, &scene.source).unwrap();
+    assert_eq!(again.spec.particles[1].count, 4);
+    for (set, expected) in [
+        ("particles.2.count=1", "particles.2.count: --set: particles has 2 entries; index 2 is out of range"),
+        ("time.step=1", "time.step: unknown field `step`"),
+        ("seed", "seed: --set takes key=value"),
+        ("particles.count=3", "particles is a list: index it, as particles.0.count"),
+    ] {
+        let err = Scene::load_with(&path, &sets(&[set])).unwrap_err().to_string();
+        assert!(err.contains("scene.toml") && err.contains(expected), "{set}: {err}");
+    }
 }

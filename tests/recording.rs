@@ -353,11 +353,13 @@ fn forces_json_has_exactly_the_documented_keys() {
             "damping_kg_per_s",
             "dt_stable_s",
             "hamaker_j",
+            "inertial_stokes_time_s",
             "kappa_per_m",
             "pair",
             "radii_m",
             "rows",
-            "stiffness_n_per_m"
+            "stiffness_n_per_m",
+            "stokes_time_s"
         ]
     );
     assert_eq!(v["pair"], serde_json::json!(["clinker", "clinker"]));

@@ -3,11 +3,12 @@
 use anyhow::Result;
 use cemdem::engine::Simulation;
 use cemdem::model::Model;
+use cemdem::physics::contact::overlap_history;
 use cemdem::record::mcap_writer::McapRecorder;
 use cemdem::record::{Observer, RunHeader};
 use cemdem::runner;
 use cemdem::scene::Scene;
-use cemdem::scene::insertion::insert;
+use cemdem::scene::insertion::{Seeded, insert};
 use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
@@ -36,6 +37,70 @@ pub struct Args {
     /// Time the force laws of the scene's first material pair instead of a run.
     #[arg(long)]
     laws: bool,
+    /// Instead of a run, the error of the finest pair's overlap history against Eq 23 under
+    /// the scene's time options (safety factor, mass scale, Stokes time floor).
+    #[arg(long, conflicts_with = "laws")]
+    overlap_history: bool,
+    /// Override a scene value, as for `cemdem run`: KEY=VALUE, repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    overrides: Vec<String>,
+}
+
+/// The finest like pair of the scene's first material, at rest and touching, pulled together by
+/// its in-contact adhesion and integrated by the engine with the scene's time step and inertia
+/// options, against Eq 23 with the true masses (and the damping those give e). The error is
+/// the largest difference of the overlaps over three true collision times, relative to the
+/// final overlap F_adh / k.
+fn overlap_history_error(scene: &Scene, model: &Model, json: bool) -> Result<ExitCode> {
+    let r = scene.radius_bounds()[0].map_or(1e-6, |b| b.0);
+    let mut physical = model.clone();
+    physical.mass_scale = 1.0;
+    physical.stokes_time_floor = None;
+    let truth = physical.contact(0, 0, r, r)?;
+    let Some(law) = truth.adhesion else { anyhow::bail!("--overlap-history needs adhesion switched on") };
+    let force = law.in_contact();
+    let final_overlap = force / truth.contact.stiffness;
+    let tc = truth.contact.collision_time(truth.effective_mass);
+    let mut isolated = model.clone();
+    isolated.gravity = 0.0;
+    isolated.drag = false;
+    let [lx, ly, lz] = scene.box_size;
+    let at = |x: f64| Seeded { position: [x, 0.5 * ly, 0.5 * lz], radius: r, material: 0, velocity: [0.0; 3] };
+    let mut sim = Simulation::new(scene, isolated, &[at(0.5 * lx - r), at(0.5 * lx + r)])?;
+    let steps = (3.0 * tc / sim.model.dt).ceil() as u64;
+    let mut worst: f64 = 0.0;
+    for _ in 0..steps {
+        sim.advance();
+        let p = sim.frame().position;
+        let overlap = 2.0 * r - (p[1][0] - p[0][0]);
+        let exact = overlap_history(&truth.contact, truth.effective_mass, force, 0.0, sim.time);
+        worst = worst.max((overlap - exact).abs());
+    }
+    let relative = worst / final_overlap;
+    if json {
+        let out = json!({
+            "radius_m": r,
+            "dt_s": sim.model.dt,
+            "collision_time_s": tc,
+            "steps": steps,
+            "final_overlap_m": final_overlap,
+            "max_overlap_error_m": worst,
+            "max_overlap_error_relative": relative,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "overlap history of two {} particles of R = {:.3} um against Eq 23 (true masses), over 3 t_c = {:.4e} s",
+            model.materials[0].name,
+            r * 1e6,
+            3.0 * tc
+        );
+        println!("  dt {:.4e} s, {steps} steps", sim.model.dt);
+        println!(
+            "  largest error {worst:.4e} m, {relative:.4e} of the final overlap F_adh / k = {final_overlap:.4e} m"
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Nanoseconds per call of `f` over `gaps`, best of five rounds.
@@ -99,10 +164,13 @@ fn peak_rss() -> Option<u64> {
 }
 
 pub fn main(args: Args) -> Result<ExitCode> {
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load_with(&args.scene, &args.overrides)?;
     let model = Model::new(&scene)?;
     if args.laws {
         return laws(&scene, &model, args.json);
+    }
+    if args.overlap_history {
+        return overlap_history_error(&scene, &model, args.json);
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
     let seeded = insert(&scene)?;

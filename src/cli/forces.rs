@@ -4,6 +4,7 @@ use anyhow::{Context, Result, bail};
 use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
+use cemdem::physics::drag::stokes_coefficient;
 use cemdem::physics::pair::SurfaceTerms;
 use cemdem::scene::Scene;
 use serde_json::json;
@@ -65,6 +66,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
         })
         .collect();
     let names = [&model.materials[mi].name, &model.materials[mj].name];
+    // Each particle's own Stokes time and the one the integrator's inertia gives it.
+    let stokes = |m: usize, r: f64| {
+        let beta = stokes_coefficient(model.fluid.viscosity, r);
+        (model.mass(m, r) / beta, model.inertial_mass(m, r) / beta)
+    };
+    let taus = [stokes(mi, r1), stokes(mj, r2)];
     if args.json {
         let out = json!({
             "pair": names,
@@ -76,6 +83,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "collision_time_s": tc,
             "dt_stable_s": inter.time_scale() / model.safety_factor,
             "cutoff_m": cutoff,
+            "stokes_time_s": [taus[0].0, taus[1].0],
+            "inertial_stokes_time_s": [taus[0].1, taus[1].1],
             "rows": rows.iter().map(|(d, fv, fe, fa)| json!({"d_m": d, "f_vdw_n": fv, "f_edl_n": fe, "f_adh_n": fa})).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -93,6 +102,10 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("damping gamma   {:.4e} kg/s", inter.contact.damping);
         println!("m_eff           {:.4e} kg", inter.effective_mass);
         println!("collision t_c   {:.4e} s (Eq 24)", tc);
+        println!(
+            "Stokes time     {:.4e} s, {:.4e} s (m / 6 pi eta R; the integrator's inertia gives {:.4e} s, {:.4e} s)",
+            taus[0].0, taus[1].0, taus[0].1, taus[1].1
+        );
         if let Some((gap, k, tw)) = inter.well() {
             println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
         }

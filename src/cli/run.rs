@@ -63,6 +63,10 @@ pub struct Args {
     /// Save a Rerun recording (.rrd).
     #[arg(long)]
     rrd: Option<PathBuf>,
+    /// Override a scene value: KEY=VALUE with a dotted key, as time.safety_factor=5 or
+    /// particles.0.count=100; repeatable. The recording holds the scene as overridden.
+    #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
+    overrides: Vec<String>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -74,7 +78,7 @@ const SMALL_SCENE: usize = 5000;
 pub fn main(args: Args) -> Result<ExitCode> {
     let (scene, seeded, resume_from) = match (&args.scene, &args.resume) {
         (Some(path), None) => {
-            let scene = Scene::load(path)?;
+            let scene = Scene::load_with(path, &args.overrides)?;
             let seeded = insertion::insert(&scene)?;
             (scene, seeded, None)
         }
@@ -254,6 +258,7 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("dt_stable_s", format!("{:e}", m.dt_stable));
     put("safety_factor", m.safety_factor.to_string());
     put("mass_scale", m.mass_scale.to_string());
+    put("stokes_time_floor_s", m.stokes_time_floor.map_or("none".into(), |t| format!("{t:e}")));
     put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));

@@ -86,6 +86,40 @@ impl Scene {
         Scene::parse(path, &source)
     }
 
+    /// Reads a scene file with `key=value` overrides applied (`cemdem run --set`): a dotted key
+    /// (`time.safety_factor`, `particles.0.count` for the first `[[particles]]`) and a TOML
+    /// value (a string that is not valid TOML is taken as a string); `key=` with nothing after
+    /// the `=` removes the key, so that its default applies. The scene then holds the
+    /// overridden text, so that the recording's attachment is the scene that ran.
+    pub fn load_with(path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
+        if overrides.is_empty() {
+            return Scene::load(path);
+        }
+        let source = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: path.into(),
+            key: "(file)".into(),
+            message: format!("cannot read the scene file: {e}"),
+        })?;
+        let err = |key: &str, message: String| SceneError { file: path.into(), key: key.into(), message };
+        let mut doc: toml::Table = toml::from_str(&source).map_err(|e| err("(toml)", e.message().to_string()))?;
+        for set in overrides {
+            let (key, text) =
+                set.split_once('=').ok_or_else(|| err(set, "--set takes key=value, as time.safety_factor=5".into()))?;
+            let key = key.trim();
+            if text.trim().is_empty() {
+                unset_dotted(&mut doc, key).map_err(|m| err(key, format!("--set: {m}")))?;
+                continue;
+            }
+            let value = toml::from_str::<toml::Table>(&format!("v = {text}"))
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(text.trim().to_string()));
+            set_dotted(&mut doc, key, value).map_err(|m| err(key, format!("--set: {m}")))?;
+        }
+        let text = toml::to_string(&doc).map_err(|e| err("(toml)", e.to_string()))?;
+        Scene::parse(path, &text)
+    }
+
     /// Parses and validates scene text; `path` names it in errors and anchors relative paths.
     pub fn parse(path: &Path, source: &str) -> Result<Scene, SceneError> {
         let spec: SceneFile = toml::from_str(source).map_err(|e| SceneError {
@@ -283,6 +317,15 @@ impl Validator<'_> {
         if let Some(m) = spec.time.mass_scale {
             self.at_least("time.mass_scale", m, 1.0)?;
         }
+        if let Some(t) = spec.time.stokes_time_floor_s {
+            self.positive("time.stokes_time_floor_s", t)?;
+            if !spec.forces.drag {
+                return Err(self.err(
+                    "time.stokes_time_floor_s",
+                    "needs forces.drag = true: without drag there is no Stokes time",
+                ));
+            }
+        }
         self.positive("output.frame_interval_s", spec.output.frame_interval_s)?;
         if let Some(l) = spec.output.live_interval_s {
             self.positive("output.live_interval_s", l)?;
@@ -373,4 +416,57 @@ impl Validator<'_> {
         }
         Ok(out)
     }
+}
+
+/// Sets `value` at a dotted `key` in a TOML document, creating tables on the way; a numeric
+/// segment indexes an array of tables.
+fn set_dotted(doc: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("empty segment in the key".into());
+    }
+    let mut here = doc;
+    for (k, part) in parts[..parts.len() - 1].iter().enumerate() {
+        let next = parts[k + 1];
+        let entry = here.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = match entry {
+            toml::Value::Table(t) => t,
+            toml::Value::Array(a) => {
+                let i: usize = next.parse().map_err(|_| format!("{part} is a list: index it, as {part}.0.{next}"))?;
+                let len = a.len();
+                match a.get_mut(i) {
+                    Some(toml::Value::Table(t)) if k + 2 < parts.len() => {
+                        return set_dotted(t, &parts[k + 2..].join("."), value);
+                    }
+                    Some(_) if k + 2 < parts.len() => return Err(format!("{part}.{i} is not a table")),
+                    Some(slot) => {
+                        *slot = value;
+                        return Ok(());
+                    }
+                    None => return Err(format!("{part} has {len} entries; index {i} is out of range")),
+                }
+            }
+            _ => return Err(format!("{part} is a value, not a table")),
+        };
+    }
+    here.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+/// Removes a dotted `key` from a TOML document; an absent key is not an error.
+fn unset_dotted(doc: &mut toml::Table, key: &str) -> Result<(), String> {
+    let (parent, last) = key.rsplit_once('.').unwrap_or(("", key));
+    let mut here = doc;
+    for part in parent.split('.').filter(|p| !p.is_empty()) {
+        here = match here.get_mut(part) {
+            Some(toml::Value::Table(t)) => t,
+            Some(toml::Value::Array(_)) => {
+                return Err(format!("{part} is a list; removing inside it is not supported"));
+            }
+            Some(_) => return Err(format!("{part} is a value, not a table")),
+            None => return Ok(()),
+        };
+    }
+    here.remove(last);
+    Ok(())
 }

@@ -187,6 +187,12 @@ pub struct TimeSpec {
     /// settling speeds are unchanged; impacts carry more momentum, so contact and barrier
     /// crossing statistics change: measure the packing error before relying on it.
     pub mass_scale: Option<f64>,
+    /// Regime option: raise each particle's inertia (not its weight or drag) until its Stokes
+    /// relaxation time m / (6 pi eta R) is at least this [s]. Set to the largest particle's own
+    /// relaxation time (`cemdem forces` prints it), no particle's Stokes number exceeds that of
+    /// the largest, while the finest, which set dt, gain most: for the paper mix their inertia
+    /// grows about 90-fold and dt 9-fold. Needs `forces.drag`.
+    pub stokes_time_floor_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]

@@ -1,0 +1,133 @@
+#!/usr/bin/env bash
+# Speed against error on the reduced paper scene (configs/paper-reduced.toml: the paper's mix
+# and physics, 448 particles, 1 s): every speed option against the reference at the paper's
+# own settings (dt = 4e-8 s), run for the same seeds. Per option it reports
+#   - the time step, the wall time and the speed-up over the reference (floor-Nx: the Stokes
+#     time floor at N times the largest particle's own relaxation time, 4.08e-5 s),
+#   - (a) the error of the finest pair's overlap history against Eq 23 (cemdem bench
+#     --overlap-history), relative to the final overlap,
+#   - (b) the packing error: per level of seven over 0-100 um, the mean over seeds of the
+#     difference to the reference run of the same seed, with its standard error; the largest
+#     over the levels, and the mean over the lowest three (the paper's bed).
+# Runs are kept in recordings/study/ and reused when their command is unchanged; delete that
+# folder after changing the engine. The table goes to stdout and recordings/study/study.json,
+# the plot to docs/speed-vs-error.png (needs matplotlib).
+#
+#   bash bench/reduced-paper-study.sh [seeds]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seeds=${1:-4}
+cemdem=./target/release/cemdem
+[ -x "$cemdem" ] || cargo build --release
+work=recordings/study
+mkdir -p "$work"
+scene=configs/paper-reduced.toml
+
+# name, then the --set overrides of the option
+options=(
+  "reference|"
+  "safety-5|time.safety_factor=5 time.dt_s="
+  "mass-10|time.mass_scale=10 time.dt_s="
+  "mass-100|time.mass_scale=100 time.dt_s="
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s="
+  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
+  "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
+  "floor-4x-skin-1um|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.67e-7 neighbours.skin_um=1.0"
+  "floor-4x-cutoff-10pc|time.stokes_time_floor_s=1.63e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
+  "floor-4x-cutoff-0.1pc|time.stokes_time_floor_s=1.63e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.001"
+)
+
+names=()
+for entry in "${options[@]}"; do
+  name=${entry%%|*}
+  sets=()
+  for s in ${entry#*|}; do sets+=(--set "$s"); done
+  names+=("$name")
+  "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
+  for seed in $(seq 1 "$seeds"); do
+    base="$work/$name-$seed"
+    cmd="$cemdem run $scene --set seed=$seed ${sets[*]} --threads 1 --quiet --json"
+    if [ -f "$base.replay.json" ] && [ "$(cat "$base.cmd" 2>/dev/null)" = "$cmd" ]; then
+      continue
+    fi
+    rm -f "$base.mcap"
+    # A run the watchdog stops still leaves its recording and summary; the table marks it.
+    $cmd --out "$base.mcap" > "$base.json" || true
+    "$cemdem" replay "$base.mcap" --zmin 0 --zmax 100 --json > "$base.replay.json"
+    echo "$cmd" > "$base.cmd"
+    echo "ran $name, seed $seed" >&2
+  done
+done
+
+python3 - "$work" "$seeds" "${names[@]}" <<'PY'
+import json, math, sys
+work, n, names = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+load = lambda path: json.load(open(path))
+def runs(name):
+    out = []
+    for s in range(1, n + 1):
+        run = load(f"{work}/{name}-{s}.json")
+        phi = [l["packing_density"] for l in load(f"{work}/{name}-{s}.replay.json")["levels"]]
+        out.append((run, phi))
+    return out
+ref = runs("reference")
+levels = len(ref[0][1])
+mean = lambda xs: sum(xs) / len(xs)
+se = lambda xs: math.sqrt(sum((x - mean(xs)) ** 2 for x in xs) / (len(xs) - 1) / len(xs)) if len(xs) > 1 else float("nan")
+ref_wall = mean([r[0]["wall_time_s"] for r in ref])
+# Seed-to-seed spread of the reference: what a different random packing alone changes.
+spread = [math.sqrt(sum((r[1][l] - mean([q[1][l] for q in ref])) ** 2 for r in ref) / (n - 1)) for l in range(levels)]
+rows = []
+for name in names:
+    rs = runs(name)
+    wall = mean([r[0]["wall_time_s"] for r in rs])
+    diffs = [[o[1][l] - r[1][l] for o, r in zip(rs, ref)] for l in range(levels)]
+    per_level = [(mean(d), se(d)) for d in diffs]
+    worst = max(range(levels), key=lambda l: abs(per_level[l][0]))
+    low = [mean([mean(d[:3]) for d in zip(*diffs)])]
+    low_se = se([mean(d[:3]) for d in zip(*diffs)])
+    eq23 = load(f"{work}/{name}.eq23.json")
+    rows.append({
+        "option": name,
+        "dt_s": rs[0][0]["dt_s"],
+        "wall_time_s": wall,
+        "speed_up": ref_wall / wall,
+        "overlap_history_error": eq23["max_overlap_error_relative"],
+        "packing_error_per_level": [m for m, _ in per_level],
+        "packing_error_per_level_se": [e for _, e in per_level],
+        "max_level_error": per_level[worst][0],
+        "max_level_error_se": per_level[worst][1],
+        "lowest_three_error": low[0],
+        "lowest_three_error_se": low_se,
+        "mean_coordination": mean([r[0]["mean_coordination"] for r in rs]),
+        "aborted": sum(1 for r in rs if r[0]["end"].startswith("aborted")),
+    })
+json.dump({"seeds": n, "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}, open(f"{work}/study.json", "w"), indent=1)
+print(f"{n} seeds; reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
+print(f"{'option':<28} {'dt [s]':>9} {'wall [s]':>9} {'speed-up':>8} {'Eq 23 err':>9} {'max level dphi':>16} {'lowest 3 dphi':>16} {'Z':>5}")
+for r in rows:
+    print(f"{r['option']:<28} {r['dt_s']:>9.3e} {r['wall_time_s']:>9.1f} {r['speed_up']:>8.1f} {r['overlap_history_error']:>9.2e} "
+          f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
+          + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
+try:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+except ImportError:
+    print("matplotlib not installed: no plot (pip install matplotlib)")
+    sys.exit(0)
+fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+for r in rows:
+    a.errorbar(r["speed_up"], abs(r["max_level_error"]), yerr=r["max_level_error_se"], fmt="o", capsize=3)
+    a.annotate(r["option"], (r["speed_up"], abs(r["max_level_error"])), fontsize=7, xytext=(4, 3), textcoords="offset points")
+    b.plot(r["speed_up"], max(r["overlap_history_error"], 1e-4), "o")
+    b.annotate(r["option"], (r["speed_up"], max(r["overlap_history_error"], 1e-4)), fontsize=7, xytext=(4, 3), textcoords="offset points")
+a.axhline(0.01, color="grey", ls="--", lw=0.8)
+a.set_xscale("log"); a.set_xlabel("speed-up over the paper's settings"); a.set_ylabel("|packing error|, worst level (paired, +- s.e.)")
+a.set_title(f"(b) packing profile, reduced paper scene, {n} seeds")
+b.set_xscale("log"); b.set_yscale("log"); b.set_xlabel("speed-up over the paper's settings"); b.set_ylabel("overlap history error / final overlap")
+b.set_title("(a) finest pair against Eq 23")
+fig.tight_layout()
+fig.savefig("docs/speed-vs-error.png", dpi=110)
+print("plot: docs/speed-vs-error.png")
+PY
