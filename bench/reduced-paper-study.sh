@@ -24,17 +24,17 @@ mkdir -p "$work"
 scene=configs/paper-reduced.toml
 
 # name, then the --set overrides of the option
+# The reference runs last: the options' runs are short and show their results first.
 options=(
-  "reference|"
-  "safety-5|time.safety_factor=5 time.dt_s="
   "mass-10|time.mass_scale=10 time.dt_s="
   "mass-100|time.mass_scale=100 time.dt_s="
   "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s="
   "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
   "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
-  "floor-4x-skin-1um|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.67e-7 neighbours.skin_um=1.0"
-  "floor-4x-cutoff-10pc|time.stokes_time_floor_s=1.63e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
-  "floor-4x-cutoff-0.1pc|time.stokes_time_floor_s=1.63e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.001"
+  "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
+  "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
+  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
+  "reference|"
 )
 
 names=()
@@ -78,7 +78,7 @@ ref_wall = mean([r[0]["wall_time_s"] for r in ref])
 # Seed-to-seed spread of the reference: what a different random packing alone changes.
 spread = [math.sqrt(sum((r[1][l] - mean([q[1][l] for q in ref])) ** 2 for r in ref) / (n - 1)) for l in range(levels)]
 rows = []
-for name in names:
+for name in sorted(names, key=lambda n: n != "reference"):
     rs = runs(name)
     wall = mean([r[0]["wall_time_s"] for r in rs])
     diffs = [[o[1][l] - r[1][l] for o, r in zip(rs, ref)] for l in range(levels)]

@@ -179,6 +179,43 @@ fn resuming_reproduces_the_uninterrupted_run_bit_for_bit() {
     assert_eq!(a, b);
 }
 
+/// The committed paper states are made this way: `--resume REC --steps 0` writes a recording
+/// of REC's last frame alone, and `replay --export-start` turns a frame into a start CSV.
+#[test]
+fn a_last_frame_recording_and_a_start_csv_hold_the_last_frame_exactly() {
+    let path = common::write_scene("last-frame", SCENE, None);
+    let dir = path.parent().unwrap();
+    let (run, last, csv) = (dir.join("run.mcap"), dir.join("last.mcap"), dir.join("bed.csv"));
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", run.to_str().unwrap(), "--steps", "700", "--quiet"]));
+    ok(&cemdem(&[
+        "run",
+        "--resume",
+        run.to_str().unwrap(),
+        "--out",
+        last.to_str().unwrap(),
+        "--steps",
+        "0",
+        "--quiet",
+    ]));
+    let (a, b) = (frames(&run).pop().unwrap(), frames(&last));
+    assert_eq!(b.len(), 1);
+    assert_eq!(a, b[0]);
+    ok(&cemdem(&["replay", last.to_str().unwrap(), "--export-start", csv.to_str().unwrap()]));
+    let again = cemdem(&["replay", last.to_str().unwrap(), "--export-start", csv.to_str().unwrap()]);
+    assert!(!again.status.success(), "an existing CSV is never overwritten");
+    let restart = common::write_scene(
+        "last-frame-restart",
+        &SCENE.replace("[box]", "[start]\ncsv = \"start.csv\"\n[box]"),
+        Some(&std::fs::read_to_string(&csv).unwrap()),
+    );
+    let (scene, _) = common::load(&restart);
+    let seeded = cemdem::scene::insertion::insert(&scene).unwrap();
+    assert_eq!(seeded.len(), a.position.len());
+    for (s, (x, v)) in seeded.iter().zip(a.position.iter().zip(&a.velocity)) {
+        assert_eq!((s.position, s.velocity), (*x, *v));
+    }
+}
+
 #[test]
 fn recordings_are_never_overwritten() {
     let path = common::write_scene("overwrite", SCENE, None);

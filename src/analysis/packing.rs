@@ -79,12 +79,32 @@ pub fn lens_volume(r1: f64, r2: f64, d: f64) -> f64 {
     PI * (r1 + r2 - d).powi(2) * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2).powi(2)) / (12.0 * d)
 }
 
+/// Heights [m] between which the lens of two overlapping spheres at distance `d` lies. The
+/// lens is inside the cylinder on its intersection circle (radius a) that reaches the two cap
+/// tips, h1 beyond the circle's plane on one side and h2 on the other; that cylinder's height
+/// range is far tighter than the spheres' for the thin lenses of contacts, so that most lenses
+/// take the closed form and the rest a short quadrature.
+fn lens_height_range(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f64, f64) {
+    let spheres = ((p1[2] - r1).max(p2[2] - r2), (p1[2] + r1).min(p2[2] + r2));
+    if d <= (r1 - r2).abs() || d >= r1 + r2 {
+        return spheres;
+    }
+    let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+    let a = (r1 * r1 - x1 * x1).max(0.0).sqrt();
+    let nz = (p2[2] - p1[2]) / d;
+    let centre = p1[2] + x1 * nz;
+    let (h1, h2) = (r1 - x1, r2 - (d - x1));
+    let tilt = a * (1.0 - nz * nz).max(0.0).sqrt();
+    let (lo, hi) = ((h1 * nz).min(-h2 * nz), (h1 * nz).max(-h2 * nz));
+    (spheres.0.max(centre + lo - tilt), spheres.1.min(centre + hi + tilt))
+}
+
 /// Volume of the lens shared by two spheres lying in the slab [z0, z1] [m^3].
 pub fn lens_in_slab(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, z0: f64, z1: f64) -> f64 {
-    let (z_lo, z_hi) = ((p1[2] - r1).max(p2[2] - r2), (p1[2] + r1).min(p2[2] + r2));
+    let d = ((p1[0] - p2[0]).powi(2) + (p1[1] - p2[1]).powi(2) + (p1[2] - p2[2]).powi(2)).sqrt();
+    let (z_lo, z_hi) = lens_height_range(p1, r1, p2, r2, d);
     if z_lo >= z0 && z_hi <= z1 {
         // Most lenses lie within one slab: the closed form.
-        let d = ((p1[0] - p2[0]).powi(2) + (p1[1] - p2[1]).powi(2) + (p1[2] - p2[2]).powi(2)).sqrt();
         return lens_volume(r1, r2, d);
     }
     let (lo, hi) = (z_lo.max(z0), z_hi.min(z1));
@@ -259,6 +279,42 @@ mod tests {
         // Cut into two slabs at z = 0.4, each part is integrated; their sum is the whole lens.
         let parts = lens_in_slab(p1, r1, p2, r2, -2.0, 0.4) + lens_in_slab(p1, r1, p2, r2, 0.4, 3.0);
         assert_relative_eq!(parts, lens_volume(r1, r2, d), max_relative = 1e-5);
+    }
+
+    #[test]
+    fn lens_height_range_holds_every_point_of_the_lens() {
+        // Points inside both spheres, over tilts from vertical to horizontal and unequal radii.
+        for (k, (dx, dz, r2)) in [(0.0, 1.2, 0.6), (0.5, 1.0, 1.0), (1.3, 0.4, 0.8), (1.5, 0.0, 0.7)].iter().enumerate()
+        {
+            let (p1, p2, r1) = ([0.0, 0.0, 0.0], [*dx, 0.1 * k as f64, *dz], 1.0);
+            let d = (dx * dx + 0.01 * (k * k) as f64 + dz * dz).sqrt();
+            let (lo, hi) = lens_height_range(p1, r1, p2, *r2, d);
+            let inside = |q: [f64; 3], c: [f64; 3], r: f64| (0..3).map(|i| (q[i] - c[i]).powi(2)).sum::<f64>() <= r * r;
+            let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
+            let n = 60;
+            for i in 0..=n {
+                for j in 0..=n {
+                    for l in 0..=n {
+                        let q = [
+                            -1.0 + 3.0 * i as f64 / n as f64,
+                            -1.0 + 3.0 * j as f64 / n as f64,
+                            -1.0 + 3.0 * l as f64 / n as f64,
+                        ];
+                        if inside(q, p1, r1) && inside(q, p2, *r2) {
+                            zmin = zmin.min(q[2]);
+                            zmax = zmax.max(q[2]);
+                        }
+                    }
+                }
+            }
+            assert!(lo <= zmin && zmax <= hi, "case {k}: lens points in [{zmin}, {zmax}], range [{lo}, {hi}]");
+            // Cut anywhere, the parts add up to the whole lens.
+            for cut in [0.25, 0.5, 0.75] {
+                let z = zmin + cut * (zmax - zmin);
+                let parts = lens_in_slab(p1, r1, p2, *r2, -5.0, z) + lens_in_slab(p1, r1, p2, *r2, z, 5.0);
+                assert_relative_eq!(parts, lens_volume(r1, *r2, d), max_relative = 1e-5);
+            }
+        }
     }
 
     #[test]

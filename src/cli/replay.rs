@@ -1,6 +1,6 @@
 //! `cemdem replay`: packing and structure recomputed from recorded frames alone.
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
@@ -46,6 +46,10 @@ pub struct Args {
     /// With --every: draw packing per level, coordination and kinetic energy against time (PNG).
     #[arg(long, requires = "every")]
     plot_series: Option<PathBuf>,
+    /// Write the chosen frame as a start CSV (positions, radii, materials, velocities) that a
+    /// scene's `[start] csv` loads: to start another run from a recorded bed. One recording.
+    #[arg(long, value_name = "CSV", conflicts_with = "every")]
+    export_start: Option<PathBuf>,
     /// Re-log the recording to a Rerun file, as a live run would.
     #[arg(long)]
     rrd: Option<PathBuf>,
@@ -112,6 +116,13 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let Some((index, frame)) = chosen else {
             bail!("{}: no frame matches (it holds {} frames)", path.display(), rec.frames);
         };
+        if let Some(csv) = &args.export_start {
+            if args.recordings.len() != 1 {
+                bail!("--export-start takes one recording, got {}", args.recordings.len());
+            }
+            export_start(csv, &frame, &rec)?;
+            eprintln!("wrote {} ({} particles, frame {index})", csv.display(), rec.particles.len());
+        }
         reports
             .push((path.clone(), report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts)));
     }
@@ -170,6 +181,28 @@ pub fn main(args: Args) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A frame as a start CSV, materials by name; never overwrites a file.
+fn export_start(path: &std::path::Path, frame: &Frame, rec: &Recording) -> Result<()> {
+    use std::io::Write;
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .with_context(|| format!("{}: cannot create it (an existing file is never overwritten)", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    writeln!(out, "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s")?;
+    for (i, (x, v)) in frame.position.iter().zip(&frame.velocity).enumerate() {
+        let material = &rec.material_names[rec.particles.material[i] as usize];
+        writeln!(
+            out,
+            "{:e},{:e},{:e},{:e},{material},{:e},{:e},{:e}",
+            x[0], x[1], x[2], rec.particles.radius[i], v[0], v[1], v[2]
+        )?;
+    }
+    out.flush()?;
+    Ok(())
 }
 
 fn label(path: &std::path::Path) -> String {

@@ -12,9 +12,9 @@ use rayon::prelude::*;
 
 /// First half kick and drift (v += f/m dt/2, x += v dt), the predicted end-of-step velocity,
 /// and, in the same pass, the forces that need no neighbour (body, drag, walls) into `force`,
-/// where the pair forces are then added. Returns the largest squared displacement [m^2] from
-/// `reference`, the positions of the last neighbour-list build.
-pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3]) -> f64 {
+/// where the pair forces are then added. Returns the two largest squared displacements [m^2]
+/// from `reference`, the positions of the last neighbour-list build, largest first.
+pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3]) -> (f64, f64) {
     let State {
         position,
         velocity,
@@ -41,9 +41,15 @@ pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec
             *vp = *v + half_kick;
             *x = domain.wrap(*x + *v * dt);
             *f = own_force(domain, *x, *vp, body_force[i], drag[i], radius[i], wall_stiffness[i], wall_damping[i]);
-            reference.get(i).map_or(f64::INFINITY, |r| x.distance_squared(*r))
+            (reference.get(i).map_or(f64::INFINITY, |r| x.distance_squared(*r)), 0.0)
         })
-        .reduce(|| 0.0, f64::max)
+        .reduce(|| (0.0, 0.0), two_largest)
+}
+
+/// The two largest of two pairs, each ordered largest first: associative and commutative, so
+/// the result does not depend on how the threads split the particles.
+fn two_largest(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0.max(b.0), a.0.min(b.0).max(a.1.max(b.1)))
 }
 
 /// Body, drag and wall forces on one particle [N].

@@ -1,7 +1,7 @@
 //! Verlet list over a cell grid. The list holds every pair whose gap is below its adhesion
-//! cutoff plus the skin, and is rebuilt once any particle has moved half the skin. Each
-//! rebuild also sorts the particles by cell (then id), so that neighbours sit close in
-//! memory, and caches per pair what depends only on the pair: the stiffness, the damping and
+//! cutoff plus the skin, and is rebuilt once the two particles that moved most have together
+//! moved the skin. Each rebuild also sorts the particles by cell (then id), so that neighbours
+//! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the damping and
 //! the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
 
 use super::domain::Domain;
@@ -53,10 +53,14 @@ impl NeighbourList {
         &self.reference
     }
 
-    /// Whether a largest squared displacement `moved` [m^2] since the last build calls for a
-    /// rebuild: some particle has moved more than half the skin.
-    pub fn is_stale(&self, moved: f64) -> bool {
-        moved > 0.25 * self.skin * self.skin
+    /// Whether the two largest squared displacements `moved` [m^2] since the last build call
+    /// for a rebuild. A gap shrinks by at most the sum of its two particles' displacements, so a
+    /// pair missing from the list (gap above cutoff + skin at the build) cannot have come within
+    /// the cutoff while the two largest displacements sum to less than the skin. This is exact,
+    /// and rebuilds less often than the usual half-skin test on any particle when a few
+    /// particles move much faster than the rest (fines snapping into adhesive contact).
+    pub fn is_stale(&self, moved: (f64, f64)) -> bool {
+        moved.0.sqrt() + moved.1.sqrt() > self.skin
     }
 
     /// Sorts the particles by cell and rebuilds the list.

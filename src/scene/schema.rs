@@ -198,8 +198,8 @@ pub struct TimeSpec {
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct NeighbourSpec {
-    /// Verlet skin [um]: the list holds pairs within cutoff + skin and is rebuilt once a
-    /// particle has moved half of it. Default 0.3 um.
+    /// Verlet skin [um]: the list holds pairs within cutoff + skin and is rebuilt once the two
+    /// particles that moved most have together moved the skin. Default 0.3 um.
     pub skin_um: Option<f64>,
 }
 
