@@ -24,16 +24,16 @@ mkdir -p "$work"
 scene=configs/paper-reduced.toml
 
 # name, then the --set overrides of the option
-# The reference runs last: the options' runs are short and show their results first.
+# The reference runs last, the slowest options before it: the others show their results first.
 options=(
-  "mass-10|time.mass_scale=10 time.dt_s="
-  "mass-100|time.mass_scale=100 time.dt_s="
-  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s="
-  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
+  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
   "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
+  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s="
   "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
   "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
-  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
+  "mass-100|time.mass_scale=100 time.dt_s="
+  "mass-10|time.mass_scale=10 time.dt_s="
   "reference|"
 )
 

@@ -78,12 +78,7 @@ pub struct Scene {
 impl Scene {
     /// Reads, parses and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let source = std::fs::read_to_string(path).map_err(|e| SceneError {
-            file: path.into(),
-            key: "(file)".into(),
-            message: format!("cannot read the scene file: {e}"),
-        })?;
-        Scene::parse(path, &source)
+        Scene::parse(path, &read_source(path)?)
     }
 
     /// Reads a scene file with `key=value` overrides applied (`cemdem run --set`): a dotted key
@@ -95,11 +90,7 @@ impl Scene {
         if overrides.is_empty() {
             return Scene::load(path);
         }
-        let source = std::fs::read_to_string(path).map_err(|e| SceneError {
-            file: path.into(),
-            key: "(file)".into(),
-            message: format!("cannot read the scene file: {e}"),
-        })?;
+        let source = read_source(path)?;
         let err = |key: &str, message: String| SceneError { file: path.into(), key: key.into(), message };
         let mut doc: toml::Table = toml::from_str(&source).map_err(|e| err("(toml)", e.message().to_string()))?;
         for set in overrides {
@@ -416,6 +407,14 @@ impl Validator<'_> {
         }
         Ok(out)
     }
+}
+
+fn read_source(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: path.into(),
+        key: "(file)".into(),
+        message: format!("cannot read the scene file: {e}"),
+    })
 }
 
 /// Sets `value` at a dotted `key` in a TOML document, creating tables on the way; a numeric
