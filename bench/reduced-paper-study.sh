@@ -33,7 +33,7 @@ options=(
   "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
   "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
   "mass-100|time.mass_scale=100 time.dt_s="
-  "mass-10|time.mass_scale=10 time.dt_s="
+  "safety-5|time.safety_factor=5 time.dt_s="
   "reference|"
 )
 

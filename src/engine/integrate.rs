@@ -84,3 +84,22 @@ pub fn kick(state: &mut State, dt: f64) {
         },
     );
 }
+
+#[cfg(test)]
+mod tests {
+    use super::two_largest;
+
+    #[test]
+    fn two_largest_is_the_same_for_any_split_of_the_particles() {
+        let d = [3.0, 9.0, 1.0, 9.0, 4.0, 0.5, 7.0];
+        let one = |x: f64| (x, 0.0);
+        let serial = d.iter().fold((0.0, 0.0), |acc, &x| two_largest(acc, one(x)));
+        assert_eq!(serial, (9.0, 9.0));
+        for split in 1..d.len() {
+            let (a, b) = d.split_at(split);
+            let part = |p: &[f64]| p.iter().rev().fold((0.0, 0.0), |acc, &x| two_largest(one(x), acc));
+            assert_eq!(two_largest(part(a), part(b)), serial);
+            assert_eq!(two_largest(part(b), part(a)), serial);
+        }
+    }
+}

@@ -1,8 +1,8 @@
 //! Verlet list over a cell grid. The list holds every pair whose gap is below its adhesion
 //! cutoff plus the skin, and is rebuilt once the two particles that moved most have together
 //! moved the skin. Each rebuild also sorts the particles by cell (then id), so that neighbours
-//! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the damping and
-//! the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
+//! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the
+//! damping and the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
 
 use super::domain::Domain;
 use super::state::State;
