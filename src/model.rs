@@ -8,6 +8,7 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
+use crate::engine::integrate::max_stable_step;
 use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
@@ -31,6 +32,36 @@ pub enum ModelError {
         "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s (t_c = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
     )]
     UnstableDt { file: String, dt: f64, limit: f64, tc: f64, pair: String, c: f64 },
+    #[error(
+        "{file}: {key}: dt = {dt:e} s exceeds {limit:e} s, the integrator's stability limit for the damped contact of {pair} (damping ratio {zeta:.3}); dt = t_c / c needs c >= {c_min:.3} there: raise time.safety_factor or lower time.dt_s"
+    )]
+    DampedContactUnstable { file: String, key: String, dt: f64, limit: f64, pair: String, zeta: f64, c_min: f64 },
+}
+
+/// The damped contact with the smallest stable step of the integrator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DampedLimit {
+    pub description: String,
+    /// Largest stable dt [s] (engine::integrate::max_stable_step).
+    pub step: f64,
+    pub damping_ratio: f64,
+    pub collision_time: f64,
+}
+
+impl DampedLimit {
+    fn offer(&mut self, description: impl FnOnce() -> String, contact: &SpringDashpot, m_eff: f64) {
+        let omega0 = (contact.stiffness / m_eff).sqrt();
+        let zeta = contact.damping / (2.0 * (contact.stiffness * m_eff).sqrt());
+        let step = max_stable_step(omega0, zeta);
+        if step < self.step {
+            *self = DampedLimit {
+                description: description(),
+                step,
+                damping_ratio: zeta,
+                collision_time: contact.collision_time(m_eff),
+            };
+        }
+    }
 }
 
 /// The interaction of one pair of particles.
@@ -84,6 +115,8 @@ pub struct Model {
     /// min t_c / c over the scene's pairs and walls [s].
     pub dt_stable: f64,
     pub critical: CriticalPair,
+    /// The contact that bounds dt through the integrator's stability, whatever c.
+    pub damped_limit: DampedLimit,
     /// The time step used [s].
     pub dt: f64,
 }
@@ -121,6 +154,12 @@ impl Model {
             stokes_time_floor: spec.time.stokes_time_floor_s,
             dt_stable: f64::INFINITY,
             critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
+            damped_limit: DampedLimit {
+                description: String::new(),
+                step: f64::INFINITY,
+                damping_ratio: 0.0,
+                collision_time: f64::INFINITY,
+            },
             dt: 0.0,
         };
         let file = scene.path.display().to_string();
@@ -179,6 +218,7 @@ impl Model {
                             model.critical =
                                 CriticalPair { description: format!("{pair_name} in contact"), collision_time: tc };
                         }
+                        model.damped_limit.offer(|| pair_name.clone(), &c.contact, c.effective_mass);
                         if let Some((gap, k, tw)) = c.well() {
                             if tw < model.critical.collision_time {
                                 model.critical = CriticalPair {
@@ -196,17 +236,13 @@ impl Model {
             for &r in &samples(mi) {
                 let wall =
                     model.wall_contact(mi, r).map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
-                let tc = wall.collision_time(model.inertial_mass(mi, r));
+                let mass = model.inertial_mass(mi, r);
+                let tc = wall.collision_time(mass);
+                let name = || format!("{} particle of radius {:.3} um on a wall", model.materials[mi].name, r * 1e6);
                 if tc < model.critical.collision_time {
-                    model.critical = CriticalPair {
-                        description: format!(
-                            "{} particle of radius {:.3} um on a wall",
-                            model.materials[mi].name,
-                            r * 1e6
-                        ),
-                        collision_time: tc,
-                    };
+                    model.critical = CriticalPair { description: name(), collision_time: tc };
                 }
+                model.damped_limit.offer(name, &wall, mass);
             }
         }
         model.dt_stable = model.critical.collision_time / model.safety_factor;
@@ -224,6 +260,18 @@ impl Model {
             Some(dt) => dt,
             None => model.dt_stable,
         };
+        let limit = &model.damped_limit;
+        if model.dt > limit.step && !spec.time.allow_unstable_dt {
+            return Err(ModelError::DampedContactUnstable {
+                file,
+                key: if spec.time.dt_s.is_some() { "time.dt_s" } else { "time.safety_factor" }.into(),
+                dt: model.dt,
+                limit: limit.step,
+                pair: limit.description.clone(),
+                zeta: limit.damping_ratio,
+                c_min: limit.collision_time / limit.step,
+            });
+        }
         Ok(model)
     }
 

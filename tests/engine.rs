@@ -324,3 +324,20 @@ fn overrides_set_and_remove_scene_values_and_name_bad_keys() {
         assert!(err.contains("scene.toml") && err.contains(expected), "{set}: {err}");
     }
 }
+
+/// Where a damped contact (e = 0.01) sets dt, c = 5 is beyond the integrator's stability
+/// (it needs c >= 9.99): refused with the reason, where it used to blow up mid-run.
+#[test]
+fn a_time_step_beyond_the_damped_contact_stability_is_refused() {
+    let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper-reduced.toml");
+    let with = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Model::new(&Scene::load_with(&paper, &sets).unwrap())
+    };
+    let err = with(&["time.safety_factor=5", "time.dt_s="]).unwrap_err().to_string();
+    assert!(err.contains("paper-reduced.toml: time.safety_factor: dt = "), "{err}");
+    assert!(err.contains("stability limit for the damped contact") && err.contains("needs c >= 9.98"), "{err}");
+    let err = with(&["time.dt_s=9e-8", "time.safety_factor=4"]).unwrap_err().to_string();
+    assert!(err.contains("time.dt_s: dt = 9e-8 s exceeds"), "{err}");
+    assert!(with(&["time.safety_factor=10", "time.dt_s="]).is_ok());
+}

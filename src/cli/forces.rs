@@ -1,6 +1,7 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
+use cemdem::engine::integrate::max_stable_step;
 use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
@@ -113,6 +114,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "dt stable       {:.4e} s (shortest time scale / c, c = {})",
             inter.time_scale() / model.safety_factor,
             model.safety_factor
+        );
+        let (k, g, m) = (inter.contact.stiffness, inter.contact.damping, inter.effective_mass);
+        println!(
+            "dt integrator   {:.4e} s (stability limit of the damped contact, damping ratio {:.4}: no c applies)",
+            max_stable_step((k / m).sqrt(), g / (2.0 * (k * m).sqrt())),
+            g / (2.0 * (k * m).sqrt())
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));

@@ -260,6 +260,13 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("mass_scale", m.mass_scale.to_string());
     put("stokes_time_floor_s", m.stokes_time_floor.map_or("none".into(), |t| format!("{t:e}")));
     put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
+    put(
+        "damped_contact_limit",
+        format!(
+            "{:e} s, {} (damping ratio {:.4})",
+            m.damped_limit.step, m.damped_limit.description, m.damped_limit.damping_ratio
+        ),
+    );
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));
     put("gravity_m_per_s2", m.gravity.to_string());

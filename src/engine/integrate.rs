@@ -52,6 +52,40 @@ fn two_largest(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     (a.0.max(b.0), a.0.min(b.0).max(a.1.max(b.1)))
 }
 
+/// The largest stable time step [s] of this integrator for a spring-dashpot of natural
+/// frequency `omega0` = sqrt(k/m) [1/s] and damping ratio `zeta` = gamma / (2 sqrt(k m)).
+///
+/// One step maps (x, v dt, f dt^2/m) linearly; with w = omega0 dt its matrix is
+/// [[1, 1, 1/2], [-w^2/2, 1 - (w^2 + g)/2, 1/2 - (w^2/2 + g)/2], [-w^2, -w^2 - g, -w^2/2 - g]],
+/// g = 2 zeta w. The step is stable while every root of its characteristic cubic lies inside
+/// the unit circle (the Jury conditions); the bound on w is found by bisection. Undamped it is
+/// w = 2, as for any velocity Verlet; the predicted velocity in the damping shrinks it, to
+/// w = 0.558 at e = 0.01 (zeta = 0.826), that is dt = t_c / 9.99: Eq 28's dt = t_c / c is stable
+/// there only for c >= 10.
+pub fn max_stable_step(omega0: f64, zeta: f64) -> f64 {
+    let stable = |w: f64| {
+        let (k, g) = (w * w, 2.0 * zeta * w);
+        let m =
+            [[1.0, 1.0, 0.5], [-k / 2.0, 1.0 - (k + g) / 2.0, 0.5 - (k / 2.0 + g) / 2.0], [-k, -k - g, -k / 2.0 - g]];
+        let minor = |i: usize, j: usize| m[i][i] * m[j][j] - m[i][j] * m[j][i];
+        let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        // z^3 + a2 z^2 + a1 z + a0; the last condition holds with equality on the undamped
+        // oscillator's unit circle, which counts as stable.
+        let (a2, a1, a0) = (-(m[0][0] + m[1][1] + m[2][2]), minor(0, 1) + minor(0, 2) + minor(1, 2), -det);
+        1.0 + a2 + a1 + a0 > 0.0
+            && 1.0 - a2 + a1 - a0 > 0.0
+            && a0.abs() < 1.0
+            && (a0 * a0 - 1.0).abs() >= (a0 * a2 - a1).abs() - 1e-12
+    };
+    let (mut lo, mut hi) = (0.0, 2.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) { lo = mid } else { hi = mid }
+    }
+    lo / omega0
+}
+
 /// Body, drag and wall forces on one particle [N].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -87,7 +121,40 @@ pub fn kick(state: &mut State, dt: f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::two_largest;
+    use super::{max_stable_step, two_largest};
+
+    /// The scheme itself on one damped oscillator (m = k = 1): the amplitude after many steps.
+    fn amplitude_after(dt: f64, zeta: f64, steps: usize) -> f64 {
+        let (mut x, mut v, gamma) = (1.0f64, 0.0f64, 2.0 * zeta);
+        let mut f = -x;
+        for _ in 0..steps {
+            let half_kick = 0.5 * dt * f;
+            v += half_kick;
+            let predicted = v + half_kick;
+            x += v * dt;
+            f = -x - gamma * predicted;
+            v += 0.5 * dt * f;
+            if x.abs() > 1e6 {
+                break;
+            }
+        }
+        x.abs().max(v.abs())
+    }
+
+    #[test]
+    fn the_stability_bound_separates_decay_from_growth_of_the_scheme() {
+        assert!((max_stable_step(1.0, 0.0) - 2.0).abs() < 1e-12, "undamped velocity Verlet: w = 2");
+        for e in [0.01f64, 0.1, 0.5, 0.9] {
+            let zeta = -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt();
+            let bound = max_stable_step(1.0, zeta);
+            assert!(amplitude_after(0.98 * bound, zeta, 20_000) < 1.0, "e = {e}: decays below the bound");
+            assert!(amplitude_after(1.05 * bound, zeta, 50_000) > 1e3, "e = {e}: grows above it");
+        }
+        let zeta = -(0.01f64).ln() / (std::f64::consts::PI.powi(2) + (0.01f64).ln().powi(2)).sqrt();
+        let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
+        let c_min = tc / max_stable_step(1.0, zeta);
+        assert!((9.9..10.0).contains(&c_min), "e = 0.01 needs c >= {c_min}");
+    }
 
     #[test]
     fn two_largest_is_the_same_for_any_split_of_the_particles() {
