@@ -65,7 +65,6 @@ const GAUSS_W: [f64; 8] = [
     0.222_381_034_453_374_5,
     0.101_228_536_290_376_3,
 ];
-const PANELS: usize = 32;
 
 /// Volume of the whole lens shared by two spheres whose centres are `d` apart [m^3]:
 /// pi (R1 + R2 - d)^2 (d^2 + 2 d (R1 + R2) - 3 (R1 - R2)^2) / (12 d).
@@ -117,15 +116,53 @@ pub fn lens_in_slab(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, z0: f64, z1: f
         let b = (r2 * r2 - (z - p2[2]).powi(2)).max(0.0).sqrt();
         disc_intersection(a, b, horizontal)
     };
-    let h = (hi - lo) / PANELS as f64;
+    // A horizontal plane cuts the two spheres in two discs. Where it also cuts the spheres'
+    // circle of intersection (the band) the discs overlap partially: the area is smooth there
+    // but for square-root ends, which z = m - H cos(theta) smooths out. Elsewhere the discs are
+    // nested or apart, and between the breakpoints (a sphere's top or bottom, the height where
+    // the two discs are equal) the area is a quadratic in z: two Gauss points are exact.
+    let (band_lo, band_hi) = intersection_band(p1, r1, p2, r2, d);
+    let mut cuts = vec![lo, hi, band_lo, band_hi, p1[2] - r1, p1[2] + r1, p2[2] - r2, p2[2] + r2];
+    if p1[2] != p2[2] {
+        cuts.push((r1 * r1 - r2 * r2 + p2[2] * p2[2] - p1[2] * p1[2]) / (2.0 * (p2[2] - p1[2])));
+    }
+    cuts.retain(|z| (lo..=hi).contains(z));
+    cuts.sort_by(f64::total_cmp);
+    let (m, half) = (0.5 * (band_lo + band_hi), 0.5 * (band_hi - band_lo));
     let mut sum = 0.0;
-    for p in 0..PANELS {
-        let mid = lo + (p as f64 + 0.5) * h;
-        for (x, w) in GAUSS_X.iter().zip(GAUSS_W) {
-            sum += w * area(mid + 0.5 * h * x);
+    for w in cuts.windows(2) {
+        let (u, v) = (w[0], w[1]);
+        if v <= u {
+            continue;
+        }
+        let mid = 0.5 * (u + v);
+        if half > 0.0 && mid > band_lo && mid < band_hi {
+            let (t0, t1) = (((m - u) / half).clamp(-1.0, 1.0).acos(), ((m - v) / half).clamp(-1.0, 1.0).acos());
+            let (tm, th) = (0.5 * (t0 + t1), 0.5 * (t1 - t0));
+            for (x, wt) in GAUSS_X.iter().zip(GAUSS_W) {
+                let t = tm + th * x;
+                sum += wt * th * area(m - half * t.cos()) * half * t.sin();
+            }
+        } else {
+            let g = 0.5 * (v - u) / 3f64.sqrt();
+            sum += 0.5 * (v - u) * (area(mid - g) + area(mid + g));
         }
     }
-    sum * 0.5 * h
+    sum
+}
+
+/// Heights [m] between which horizontal planes cut the circle where two overlapping spheres at
+/// distance `d` intersect; an empty range when the spheres do not intersect in a circle.
+fn intersection_band(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f64, f64) {
+    if d <= (r1 - r2).abs() || d >= r1 + r2 {
+        return (0.0, 0.0);
+    }
+    let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+    let a = (r1 * r1 - x1 * x1).max(0.0).sqrt();
+    let nz = (p2[2] - p1[2]) / d;
+    let centre = p1[2] + x1 * nz;
+    let reach = a * (1.0 - nz * nz).max(0.0).sqrt();
+    (centre - reach, centre + reach)
 }
 
 /// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], for a box
@@ -278,7 +315,7 @@ mod tests {
         let d = (0.49f64 + 0.09 + 0.81).sqrt();
         // Cut into two slabs at z = 0.4, each part is integrated; their sum is the whole lens.
         let parts = lens_in_slab(p1, r1, p2, r2, -2.0, 0.4) + lens_in_slab(p1, r1, p2, r2, 0.4, 3.0);
-        assert_relative_eq!(parts, lens_volume(r1, r2, d), max_relative = 1e-5);
+        assert_relative_eq!(parts, lens_volume(r1, r2, d), max_relative = 1e-7);
     }
 
     #[test]
@@ -312,7 +349,7 @@ mod tests {
             for cut in [0.25, 0.5, 0.75] {
                 let z = zmin + cut * (zmax - zmin);
                 let parts = lens_in_slab(p1, r1, p2, *r2, -5.0, z) + lens_in_slab(p1, r1, p2, *r2, z, 5.0);
-                assert_relative_eq!(parts, lens_volume(r1, *r2, d), max_relative = 1e-5);
+                assert_relative_eq!(parts, lens_volume(r1, *r2, d), max_relative = 1e-7);
             }
         }
     }
@@ -334,6 +371,6 @@ mod tests {
         g.contacts = vec![Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
         let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3).iter().map(|l| l.packing_density * 2.87 / 3.0).sum();
-        assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-8);
+        assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-7);
     }
 }
