@@ -482,7 +482,8 @@ fn replay_memory_does_not_grow_with_the_number_of_frames() {
     };
     let (small, large) = (peak(&short), peak(&long));
     let bytes = |p: &Path| std::fs::metadata(p).unwrap().len();
-    assert!(bytes(&long) > 10 * bytes(&short), "the long recording must be much larger");
+    // 19 times the frames; zstd makes the file about 10 times larger.
+    assert!(bytes(&long) > 8 * bytes(&short), "the long recording must be much larger");
     assert!(
         (large as f64) < 1.3 * small as f64 + 4096.0,
         "peak RSS {small} kB for the short recording, {large} kB for the long one"
