@@ -25,6 +25,8 @@ scene=configs/paper-reduced.toml
 
 # name, then the --set overrides of the option
 # The reference runs last, the slowest options before it: the others show their results first.
+# c = 5 is not among them: cemdem refuses it (the integrator's stability limit for the damped
+# contacts of e = 0.01 needs c >= 9.99); BENCHMARKS.md gives its four seeds run before that.
 options=(
   "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
   "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
@@ -33,7 +35,6 @@ options=(
   "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
   "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
   "mass-100|time.mass_scale=100 time.dt_s="
-  "safety-5|time.safety_factor=5 time.dt_s="
   "reference|"
 )
 
@@ -53,6 +54,10 @@ for entry in "${options[@]}"; do
     rm -f "$base.mcap"
     # A run the watchdog stops still leaves its recording and summary; the table marks it.
     $cmd --out "$base.mcap" > "$base.json" || true
+    if [ ! -s "$base.json" ]; then
+      echo "$name, seed $seed: cemdem refused the option (its message is above)" >&2
+      exit 1
+    fi
     "$cemdem" replay "$base.mcap" --zmin 0 --zmax 100 --json > "$base.replay.json"
     echo "$cmd" > "$base.cmd"
     echo "ran $name, seed $seed" >&2
