@@ -198,3 +198,25 @@ fn stokes_time_floor_raises_only_the_fine_inertia_and_keeps_settling_speeds() {
         assert_relative_eq!(-v1[k], stokes, max_relative = 1e-6);
     }
 }
+
+/// `cemdem bench --overlap-history`, the (a) column of the speed study: at the paper's dt the
+/// finest pair follows Eq 23 to 1 %, and an inertia option shows its stretched transient.
+#[test]
+fn bench_overlap_history_measures_the_error_against_eq_23() {
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper-reduced.toml");
+    let error = |sets: &[&str]| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem"));
+        cmd.arg("bench").arg(&scene).args(["--overlap-history", "--json"]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["max_overlap_error_relative"].as_f64().unwrap()
+    };
+    let paper = error(&[]);
+    let finer = error(&["time.dt_s=2e-8"]);
+    assert!(paper < 0.01 && finer < paper / 3.0, "paper dt {paper}, half of it {finer}");
+    assert!(error(&["time.stokes_time_floor_s=4.08e-5", "time.dt_s="]) > 0.5);
+}
