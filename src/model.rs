@@ -50,8 +50,7 @@ pub struct DampedLimit {
 
 impl DampedLimit {
     fn offer(&mut self, description: impl FnOnce() -> String, contact: &SpringDashpot, m_eff: f64) {
-        let omega0 = (contact.stiffness / m_eff).sqrt();
-        let zeta = contact.damping / (2.0 * (contact.stiffness * m_eff).sqrt());
+        let (omega0, zeta) = contact.frequency_and_damping_ratio(m_eff);
         let step = max_stable_step(omega0, zeta);
         if step < self.step {
             *self = DampedLimit {

@@ -85,17 +85,40 @@ pub fn lens_volume(r1: f64, r2: f64, d: f64) -> f64 {
 /// take the closed form and the rest a short quadrature.
 fn lens_height_range(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f64, f64) {
     let spheres = ((p1[2] - r1).max(p2[2] - r2), (p1[2] + r1).min(p2[2] + r2));
-    if d <= (r1 - r2).abs() || d >= r1 + r2 {
-        return spheres;
+    let Some(c) = IntersectionCircle::of(p1, r1, p2, r2, d) else { return spheres };
+    let (lo, hi) = ((c.h1 * c.nz).min(-c.h2 * c.nz), (c.h1 * c.nz).max(-c.h2 * c.nz));
+    (spheres.0.max(c.centre_z + lo - c.reach), spheres.1.min(c.centre_z + hi + c.reach))
+}
+
+/// The circle where two overlapping spheres at distance `d` intersect, seen from above.
+struct IntersectionCircle {
+    /// Height of its centre [m].
+    centre_z: f64,
+    /// Vertical reach of the circle about its centre, a sqrt(1 - nz^2) [m].
+    reach: f64,
+    /// z component of the unit vector from sphere 1 to sphere 2.
+    nz: f64,
+    /// Heights of the two caps beyond the circle's plane, sphere 1's and sphere 2's [m].
+    h1: f64,
+    h2: f64,
+}
+
+impl IntersectionCircle {
+    fn of(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> Option<IntersectionCircle> {
+        if d <= (r1 - r2).abs() || d >= r1 + r2 {
+            return None;
+        }
+        let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+        let a = (r1 * r1 - x1 * x1).max(0.0).sqrt();
+        let nz = (p2[2] - p1[2]) / d;
+        Some(IntersectionCircle {
+            centre_z: p1[2] + x1 * nz,
+            reach: a * (1.0 - nz * nz).max(0.0).sqrt(),
+            nz,
+            h1: r1 - x1,
+            h2: r2 - (d - x1),
+        })
     }
-    let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
-    let a = (r1 * r1 - x1 * x1).max(0.0).sqrt();
-    let nz = (p2[2] - p1[2]) / d;
-    let centre = p1[2] + x1 * nz;
-    let (h1, h2) = (r1 - x1, r2 - (d - x1));
-    let tilt = a * (1.0 - nz * nz).max(0.0).sqrt();
-    let (lo, hi) = ((h1 * nz).min(-h2 * nz), (h1 * nz).max(-h2 * nz));
-    (spheres.0.max(centre + lo - tilt), spheres.1.min(centre + hi + tilt))
 }
 
 /// Volume of the lens shared by two spheres lying in the slab [z0, z1] [m^3].
@@ -154,15 +177,7 @@ pub fn lens_in_slab(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, z0: f64, z1: f
 /// Heights [m] between which horizontal planes cut the circle where two overlapping spheres at
 /// distance `d` intersect; an empty range when the spheres do not intersect in a circle.
 fn intersection_band(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f64, f64) {
-    if d <= (r1 - r2).abs() || d >= r1 + r2 {
-        return (0.0, 0.0);
-    }
-    let x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
-    let a = (r1 * r1 - x1 * x1).max(0.0).sqrt();
-    let nz = (p2[2] - p1[2]) / d;
-    let centre = p1[2] + x1 * nz;
-    let reach = a * (1.0 - nz * nz).max(0.0).sqrt();
-    (centre - reach, centre + reach)
+    IntersectionCircle::of(p1, r1, p2, r2, d).map_or((0.0, 0.0), |c| (c.centre_z - c.reach, c.centre_z + c.reach))
 }
 
 /// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], for a box

@@ -115,11 +115,10 @@ pub fn main(args: Args) -> Result<ExitCode> {
             inter.time_scale() / model.safety_factor,
             model.safety_factor
         );
-        let (k, g, m) = (inter.contact.stiffness, inter.contact.damping, inter.effective_mass);
+        let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);
         println!(
-            "dt integrator   {:.4e} s (stability limit of the damped contact, damping ratio {:.4}: no c applies)",
-            max_stable_step((k / m).sqrt(), g / (2.0 * (k * m).sqrt())),
-            g / (2.0 * (k * m).sqrt())
+            "dt integrator   {:.4e} s (stability limit of the damped contact, damping ratio {zeta:.4}: no c applies)",
+            max_stable_step(omega0, zeta)
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));

@@ -32,6 +32,11 @@ impl SpringDashpot {
         if w2 > 0.0 { PI / w2.sqrt() } else { f64::INFINITY }
     }
 
+    /// Natural frequency sqrt(k / m_eff) [1/s] and damping ratio gamma / (2 sqrt(k m_eff)) [-].
+    pub fn frequency_and_damping_ratio(&self, m_eff: f64) -> (f64, f64) {
+        ((self.stiffness / m_eff).sqrt(), self.damping / (2.0 * (self.stiffness * m_eff).sqrt()))
+    }
+
     /// Coefficient of restitution e = exp(-gamma t_c / (2 m_eff)) [-].
     pub fn restitution(&self, m_eff: f64) -> f64 {
         (-self.damping * self.collision_time(m_eff) / (2.0 * m_eff)).exp()
