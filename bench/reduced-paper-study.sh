@@ -13,20 +13,40 @@
 # folder after changing the engine. The table goes to stdout and recordings/study/study.json,
 # the plot to docs/speed-vs-error.png (needs matplotlib).
 #
-#   bash bench/reduced-paper-study.sh [seeds]    (BENCHMARKS.md: 6)
+# With `no-adhesion` the same study runs without van der Waals and double layer (the paper's
+# comparison run), into recordings/study-no-adhesion/ and docs/speed-vs-error-no-adhesion.png.
+# Its options are those the paper runs use, with the time step fixed as there: the scene's own
+# limit without adhesion is c = 10 on the contact itself, where the scheme is stable but the
+# finest pair's restitution is far from e (BENCHMARKS.md). It has no Eq 23 column: Eq 23 is the
+# adhesive pair's history, the same for both runs at the same dt and floor.
+#
+#   bash bench/reduced-paper-study.sh [seeds] [no-adhesion]    (BENCHMARKS.md: 6)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-4}
-cemdem=./target/release/cemdem
+variant=${2:-}
+cemdem=${CEMDEM:-./target/release/cemdem}
 [ -x "$cemdem" ] || cargo build --release
-work=recordings/study
-mkdir -p "$work"
 scene=configs/paper-reduced.toml
 
 # name, then the --set overrides of the option
 # The reference runs last, the slowest options before it: the others show their results first.
 # c = 5 is not among them: cemdem refuses it (the integrator's stability limit for the damped
 # contacts of e = 0.01 needs c >= 9.99); BENCHMARKS.md gives its four seeds run before that.
+if [ "$variant" = no-adhesion ]; then
+work=recordings/study-no-adhesion
+plot=docs/speed-vs-error-no-adhesion.png
+common=(--set forces.van_der_waals=false --set forces.double_layer=false)
+options=(
+  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
+  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.66e-7"
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.83e-7 watchdog.max_overlap_over_rmin=0.9"
+  "reference|"
+)
+elif [ -z "$variant" ]; then
+work=recordings/study
+plot=docs/speed-vs-error.png
+common=()
 options=(
   "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
   "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
@@ -37,14 +57,22 @@ options=(
   "mass-100|time.mass_scale=100 time.dt_s="
   "reference|"
 )
+else
+  echo "usage: bash bench/reduced-paper-study.sh [seeds] [no-adhesion]" >&2
+  exit 2
+fi
+mkdir -p "$work"
 
 names=()
 for entry in "${options[@]}"; do
   name=${entry%%|*}
   sets=()
+  sets=(${common[@]+"${common[@]}"})
   for s in ${entry#*|}; do sets+=(--set "$s"); done
   names+=("$name")
-  "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
+  if [ -z "$variant" ]; then
+    "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
+  fi
   for seed in $(seq 1 "$seeds"); do
     base="$work/$name-$seed"
     cmd="$cemdem run $scene --set seed=$seed ${sets[*]} --threads 1 --quiet --json"
@@ -64,9 +92,9 @@ for entry in "${options[@]}"; do
   done
 done
 
-python3 - "$work" "$seeds" "${names[@]}" <<'PY'
-import json, math, sys
-work, n, names = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+python3 - "$work" "$seeds" "$plot" "${names[@]}" <<'PY'
+import json, math, os, sys
+work, n, plot, names = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:]
 load = lambda path: json.load(open(path))
 def runs(name):
     out = []
@@ -91,13 +119,14 @@ for name in sorted(names, key=lambda n: n != "reference"):
     worst = max(range(levels), key=lambda l: abs(per_level[l][0]))
     low = [mean([mean(d[:3]) for d in zip(*diffs)])]
     low_se = se([mean(d[:3]) for d in zip(*diffs)])
-    eq23 = load(f"{work}/{name}.eq23.json")
+    eq23_path = f"{work}/{name}.eq23.json"
+    eq23 = load(eq23_path)["max_overlap_error_relative"] if os.path.exists(eq23_path) else None
     rows.append({
         "option": name,
         "dt_s": rs[0][0]["dt_s"],
         "wall_time_s": wall,
         "speed_up": ref_wall / wall,
-        "overlap_history_error": eq23["max_overlap_error_relative"],
+        "overlap_history_error": eq23,
         "packing_error_per_level": [m for m, _ in per_level],
         "packing_error_per_level_se": [e for _, e in per_level],
         "max_level_error": per_level[worst][0],
@@ -111,7 +140,8 @@ json.dump({"seeds": n, "reference_spread_per_level": spread, "reference_packing"
 print(f"{n} seeds; reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
 print(f"{'option':<28} {'dt [s]':>9} {'wall [s]':>9} {'speed-up':>8} {'Eq 23 err':>9} {'max level dphi':>16} {'lowest 3 dphi':>16} {'Z':>5}")
 for r in rows:
-    print(f"{r['option']:<28} {r['dt_s']:>9.3e} {r['wall_time_s']:>9.1f} {r['speed_up']:>8.1f} {r['overlap_history_error']:>9.2e} "
+    eq23 = f"{r['overlap_history_error']:>9.2e}" if r["overlap_history_error"] is not None else f"{'-':>9}"
+    print(f"{r['option']:<28} {r['dt_s']:>9.3e} {r['wall_time_s']:>9.1f} {r['speed_up']:>8.1f} {eq23} "
           f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
           + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
 try:
@@ -121,18 +151,23 @@ try:
 except ImportError:
     print("matplotlib not installed: no plot (pip install matplotlib)")
     sys.exit(0)
-fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+with_eq23 = all(r["overlap_history_error"] is not None for r in rows)
+fig, axes = plt.subplots(1, 2 if with_eq23 else 1, figsize=(11 if with_eq23 else 5.8, 4.2), squeeze=False)
+a = axes[0][0]
 for r in rows:
     a.errorbar(r["speed_up"], abs(r["max_level_error"]), yerr=r["max_level_error_se"], fmt="o", capsize=3)
     a.annotate(r["option"], (r["speed_up"], abs(r["max_level_error"])), fontsize=7, xytext=(4, 3), textcoords="offset points")
-    b.plot(r["speed_up"], max(r["overlap_history_error"], 1e-4), "o")
-    b.annotate(r["option"], (r["speed_up"], max(r["overlap_history_error"], 1e-4)), fontsize=7, xytext=(4, 3), textcoords="offset points")
 a.axhline(0.01, color="grey", ls="--", lw=0.8)
 a.set_xscale("log"); a.set_xlabel("speed-up over the paper's settings"); a.set_ylabel("|packing error|, worst level (paired, +- s.e.)")
-a.set_title(f"(b) packing profile, reduced paper scene, {n} seeds")
-b.set_xscale("log"); b.set_yscale("log"); b.set_xlabel("speed-up over the paper's settings"); b.set_ylabel("overlap history error / final overlap")
-b.set_title("(a) finest pair against Eq 23")
+a.set_title(f"(b) packing profile, reduced paper scene{'' if with_eq23 else ' without adhesion'}, {n} seeds")
+if with_eq23:
+    b = axes[0][1]
+    for r in rows:
+        b.plot(r["speed_up"], max(r["overlap_history_error"], 1e-4), "o")
+        b.annotate(r["option"], (r["speed_up"], max(r["overlap_history_error"], 1e-4)), fontsize=7, xytext=(4, 3), textcoords="offset points")
+    b.set_xscale("log"); b.set_yscale("log"); b.set_xlabel("speed-up over the paper's settings"); b.set_ylabel("overlap history error / final overlap")
+    b.set_title("(a) finest pair against Eq 23")
 fig.tight_layout()
-fig.savefig("docs/speed-vs-error.png", dpi=110)
-print("plot: docs/speed-vs-error.png")
+fig.savefig(plot, dpi=110)
+print(f"plot: {plot}")
 PY

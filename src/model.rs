@@ -8,7 +8,7 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
-use crate::engine::integrate::max_stable_step;
+use crate::engine::integrate::{max_stable_step, mean_restitution_at_step};
 use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
@@ -21,6 +21,9 @@ use std::f64::consts::PI;
 const STANDARD_GRAVITY: f64 = 9.81;
 /// Radii sampled per material between its bounds when scanning pairs for dt and cutoff.
 const RADIUS_SAMPLES: usize = 9;
+/// Largest difference between the restitution the integrator gives the stiffest contact and
+/// the one asked for before a run warns [-].
+pub const REBOUND_TOLERANCE: f64 = 0.05;
 /// Farthest gap searched for the cutoff [m].
 const MAX_CUTOFF: f64 = 5e-6;
 
@@ -38,17 +41,29 @@ pub enum ModelError {
     DampedContactUnstable { file: String, key: String, dt: f64, limit: f64, pair: String, zeta: f64, c_min: f64 },
 }
 
-/// The damped contact with the smallest stable step of the integrator.
+/// The damped contact with the smallest stable step of the integrator: the stiffest for its
+/// mass, so, with one restitution for every contact, also the one whose restitution the time
+/// step distorts most.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampedLimit {
     pub description: String,
     /// Largest stable dt [s] (engine::integrate::max_stable_step).
     pub step: f64,
+    /// Natural frequency sqrt(k / m_eff) [1/s].
+    pub omega0: f64,
     pub damping_ratio: f64,
     pub collision_time: f64,
+    /// The restitution the contact law asks for (Eq 27) [-].
+    pub restitution: f64,
 }
 
 impl DampedLimit {
+    /// The restitution the integrator gives this contact at `dt` [s], averaged over entrance
+    /// phases (engine::integrate::restitution_at_step).
+    pub fn restitution_at(&self, dt: f64) -> f64 {
+        mean_restitution_at_step(self.omega0 * dt, self.damping_ratio)
+    }
+
     fn offer(&mut self, description: impl FnOnce() -> String, contact: &SpringDashpot, m_eff: f64) {
         let (omega0, zeta) = contact.frequency_and_damping_ratio(m_eff);
         let step = max_stable_step(omega0, zeta);
@@ -56,8 +71,10 @@ impl DampedLimit {
             *self = DampedLimit {
                 description: description(),
                 step,
+                omega0,
                 damping_ratio: zeta,
                 collision_time: contact.collision_time(m_eff),
+                restitution: contact.restitution(m_eff),
             };
         }
     }
@@ -156,8 +173,10 @@ impl Model {
             damped_limit: DampedLimit {
                 description: String::new(),
                 step: f64::INFINITY,
+                omega0: 0.0,
                 damping_ratio: 0.0,
                 collision_time: f64::INFINITY,
+                restitution: 1.0,
             },
             dt: 0.0,
         };
@@ -272,6 +291,30 @@ impl Model {
             });
         }
         Ok(model)
+    }
+
+    /// A warning when the time step, though stable, makes the stiffest contact rebound with a
+    /// restitution more than `REBOUND_TOLERANCE` off the one asked for, with the safety factor
+    /// that would bring it within a tenth of that.
+    pub fn rebound_warning(&self) -> Option<String> {
+        let limit = &self.damped_limit;
+        let rebound = limit.restitution_at(self.dt);
+        if (rebound - limit.restitution).abs() <= REBOUND_TOLERANCE {
+            return None;
+        }
+        let c_good = (10..=1000).map(f64::from).find(|c| {
+            (limit.restitution_at(limit.collision_time / c) - limit.restitution).abs() < 0.1 * REBOUND_TOLERANCE
+        });
+        Some(format!(
+            "at dt = {:.4e} s the stiffest contact ({}) rebounds with e = {rebound:.3} instead of {:.3}: the step is stable but \
+             close to the integrator's limit ({:.4e} s); dt = t_c / c brings e within {:.3} from c = {}",
+            self.dt,
+            limit.description,
+            limit.restitution,
+            limit.step,
+            0.1 * REBOUND_TOLERANCE,
+            c_good.map_or("(none up to 1000)".into(), |c| format!("{c}, dt = {:.4e} s", limit.collision_time / c)),
+        ))
     }
 
     pub fn pair(&self, mi: usize, mj: usize) -> &MaterialPair {

@@ -114,6 +114,59 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
     }
 }
 
+/// Stable is not accurate: near the integrator's stability limit the engine's rebound is the
+/// scheme's own (engine::integrate::restitution_at_step, to rounding), far from e = 0.01, and a
+/// run at such a step is warned; at c = 50 it is within 5 % of e and no warning is given.
+#[test]
+fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
+    let (r, v, gap, e) = (1e-6, 1e-3, 1e-9, 0.01);
+    for c in [10.0, 12.0, 50.0] {
+        let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
+        let path = pair_scene("rebound", r, r, gap, &forces, &format!("[contact]\nrestitution = {e}"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("duration_s = 1.0", &format!("duration_s = 1.0\nsafety_factor = {c}"));
+        std::fs::write(&path, text).unwrap();
+        let (_, mut sim) = simulation(&path);
+        let inter = sim.model.contact(0, 0, r, r).unwrap();
+        let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);
+        let dt = sim.model.dt;
+        let steps_before = gap / (v * dt);
+        let phase = match steps_before - steps_before.floor() {
+            0.0 => 1.0,
+            p => p,
+        };
+        let idx = |sim: &cemdem::engine::Simulation, id: u32| sim.state.id.iter().position(|&i| i == id).unwrap();
+        let i1 = idx(&sim, 1);
+        sim.state.velocity[i1].x = -v;
+        let mut touched = false;
+        let mut rebound = f64::NAN;
+        for _ in 0..10_000 {
+            sim.advance();
+            let (a, b) = (idx(&sim, 0), idx(&sim, 1));
+            let g = sim.state.position[b].x - sim.state.position[a].x - 2.0 * r;
+            if g < 0.0 {
+                touched = true;
+            } else if touched {
+                rebound = (sim.state.velocity[b].x - sim.state.velocity[a].x) / v;
+                break;
+            }
+        }
+        let scheme = cemdem::engine::integrate::restitution_at_step(omega0 * dt, zeta, phase);
+        eprintln!("c = {c}: rebound {rebound:.5}, the scheme's {scheme:.5}, e = {e}");
+        assert_relative_eq!(rebound, scheme, max_relative = 1e-6);
+        let warning = sim.model.rebound_warning();
+        if c < 11.0 {
+            assert!(rebound > 0.1, "c = {c}: rebound {rebound}");
+            let text = warning.expect("a warning at c = 10");
+            assert!(text.contains("instead of 0.010") && text.contains("from c = "), "{text}");
+        } else if c > 20.0 {
+            assert_relative_eq!(rebound, e, max_relative = 0.05);
+            assert!(warning.is_none(), "{warning:?}");
+        }
+    }
+}
+
 /// Mass scaling: dt grows as sqrt(M), the restitution and the terminal settling speed stay.
 #[test]
 fn mass_scaling_keeps_restitution_and_settling_speed_and_lengthens_dt() {

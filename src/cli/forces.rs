@@ -1,7 +1,7 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
-use cemdem::engine::integrate::max_stable_step;
+use cemdem::engine::integrate::{max_stable_step, mean_restitution_at_step};
 use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
@@ -119,6 +119,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!(
             "dt integrator   {:.4e} s (stability limit of the damped contact, damping ratio {zeta:.4}: no c applies)",
             max_stable_step(omega0, zeta)
+        );
+        println!(
+            "restitution     {:.5} (Eq 27); the integrator gives {:.5} at dt = {:.4e} s",
+            inter.contact.restitution(inter.effective_mass),
+            mean_restitution_at_step(omega0 * model.dt, zeta),
+            model.dt
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));

@@ -89,6 +89,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
+    if let Some(warning) = model.rebound_warning() {
+        eprintln!("{}: warning: {warning}", scene.path.display());
+    }
     let threads = args.threads.unwrap_or_else(|| {
         if seeded.len() < SMALL_SCENE { 1 } else { std::thread::available_parallelism().map_or(1, |n| n.get()) }
     });
@@ -266,6 +269,10 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
             "{:e} s, {} (damping ratio {:.4})",
             m.damped_limit.step, m.damped_limit.description, m.damped_limit.damping_ratio
         ),
+    );
+    put(
+        "damped_contact_restitution_at_dt",
+        format!("{:.5} (asked for {:.5})", m.damped_limit.restitution_at(m.dt), m.damped_limit.restitution),
     );
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));

@@ -86,6 +86,43 @@ pub fn max_stable_step(omega0: f64, zeta: f64) -> f64 {
     lo / omega0
 }
 
+/// The restitution this integrator gives a free spring-dashpot collision (no adhesion, no
+/// drag) of natural frequency omega0 and damping ratio `zeta`, at `w` = omega0 dt: the
+/// rebound speed over the approach speed. `phase` in (0, 1] places the start of the last step
+/// before contact: the gap there is `phase` times the distance the approach covers in a step.
+///
+/// Stability is not accuracy. Near the stability limit one root of the step's map tends to
+/// -1, a mode that flips sign every step and barely decays, and the overdamped contact
+/// rebounds: at e = 0.01 (zeta = 0.826) and dt = t_c / 10, just inside the limit, the rebound
+/// is 0.40 of the approach speed on average over entrance phases (up to 0.48) instead of 0.01;
+/// at t_c / 12 it is 0.016, at t_c / 20 0.0103 and at t_c / 50 0.0101.
+pub fn restitution_at_step(w: f64, zeta: f64, phase: f64) -> f64 {
+    // Units: omega0 = 1, approach speed 1, x the gap (negative in overlap).
+    let (mut x, mut v, mut f) = (phase * w, -1.0f64, 0.0f64);
+    let mut touched = false;
+    for _ in 0..100_000 {
+        let half_kick = 0.5 * w * f;
+        v += half_kick;
+        let predicted = v + half_kick;
+        x += v * w;
+        f = if x < 0.0 { -x - 2.0 * zeta * predicted } else { 0.0 };
+        v += 0.5 * w * f;
+        if x < 0.0 {
+            touched = true;
+        } else if touched {
+            return v;
+        }
+    }
+    f64::NAN
+}
+
+/// [`restitution_at_step`] averaged over 32 evenly spaced entrance phases: what a bed of such
+/// contacts sees on average.
+pub fn mean_restitution_at_step(w: f64, zeta: f64) -> f64 {
+    const PHASES: usize = 32;
+    (0..PHASES).map(|j| restitution_at_step(w, zeta, (j as f64 + 0.5) / PHASES as f64)).sum::<f64>() / PHASES as f64
+}
+
 /// Body, drag and wall forces on one particle [N].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -121,7 +158,7 @@ pub fn kick(state: &mut State, dt: f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::{max_stable_step, two_largest};
+    use super::{max_stable_step, mean_restitution_at_step, two_largest};
 
     /// The scheme itself on one damped oscillator (m = k = 1): the amplitude after many steps.
     fn amplitude_after(dt: f64, zeta: f64, steps: usize) -> f64 {
@@ -154,6 +191,28 @@ mod tests {
         let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
         let c_min = tc / max_stable_step(1.0, zeta);
         assert!((9.9..10.0).contains(&c_min), "e = 0.01 needs c >= {c_min}");
+    }
+
+    fn damping_ratio(e: f64) -> f64 {
+        -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt()
+    }
+
+    #[test]
+    fn the_scheme_restitution_tends_to_e_and_departs_from_it_near_the_stability_limit() {
+        for e in [0.01f64, 0.5, 0.9] {
+            let zeta = damping_ratio(e);
+            let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
+            let at = |c: f64| mean_restitution_at_step(tc / c, zeta);
+            assert!((at(2000.0) - e).abs() < 0.002 * e.max(0.1), "e = {e}: {} at c = 2000", at(2000.0));
+            // First order in dt at worst: the error shrinks with c.
+            assert!((at(100.0) - e).abs() < (at(30.0) - e).abs(), "e = {e}");
+        }
+        let zeta = damping_ratio(0.01);
+        let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
+        let near_limit = mean_restitution_at_step(tc / 10.0, zeta);
+        assert!(near_limit > 0.3, "e = 0.01 at c = 10 rebounds at {near_limit}");
+        let at_20 = mean_restitution_at_step(tc / 20.0, zeta);
+        assert!((0.0100..0.0106).contains(&at_20), "e = 0.01 at c = 20: {at_20}");
     }
 
     #[test]
