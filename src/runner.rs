@@ -135,6 +135,9 @@ pub fn run(
         archive,
         live,
     )?;
+    if let Some(warning) = sim.model.rebound_warning() {
+        event(EventKind::Warning, warning, sim, archive, live)?;
+    }
     let (initial, a, b) = watchdog::largest_overlap(sim);
     // Touching to within 1 % of a radius is how a scene starts pairs in contact; more is a warning.
     if initial > 0.01 {

@@ -24,6 +24,8 @@ fn every_hard_scene_runs_clean_within_its_bounds() {
             .unwrap();
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(run.status.success(), "{name}: {stderr}");
+        // A step that is stable but distorts the restitution is said at the start, on the terminal too.
+        assert_eq!(stderr.contains("rebounds with e = "), name == "rebound-at-stability-limit", "{name}: {stderr}");
         let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
         assert_eq!(summary["end"], "finished", "{name}");
         let overlap = summary["max_overlap_over_rmin"].as_f64().unwrap();
@@ -34,11 +36,21 @@ fn every_hard_scene_runs_clean_within_its_bounds() {
             .output()
             .unwrap();
         let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
-        let warned = info["events"].as_array().unwrap().iter().any(|e| e["kind"] == "warning");
-        assert_eq!(
-            warned,
-            name == "inserted-overlap",
-            "{name}: a start-overlap warning exactly when particles start overlapping"
-        );
+        let warnings: Vec<&str> = info["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["kind"] == "warning")
+            .map(|e| e["message"].as_str().unwrap())
+            .collect();
+        let expected = match name.as_str() {
+            "inserted-overlap" => Some("start overlapping"),
+            "rebound-at-stability-limit" => Some("rebounds with e = "),
+            _ => None,
+        };
+        match expected {
+            Some(text) => assert!(warnings.len() == 1 && warnings[0].contains(text), "{name}: warnings {warnings:?}"),
+            None => assert!(warnings.is_empty(), "{name}: no warning expected, got {warnings:?}"),
+        }
     }
 }
