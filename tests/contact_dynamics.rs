@@ -6,14 +6,14 @@ use approx::assert_relative_eq;
 use cemdem::physics::contact::overlap_history;
 use common::{csv, run_steps, simulation, write_scene};
 
-/// Two particles on the x axis with surface gap `gap` [m], the second approaching at `v` [m/s].
-fn pair_scene(tag: &str, r1: f64, r2: f64, gap: f64, forces: &str, extra: &str) -> std::path::PathBuf {
+/// Two particles on the x axis with surface gap `gap` [m], `time` extra lines of the [time] table.
+fn pair_scene(tag: &str, r1: f64, r2: f64, gap: f64, forces: &str, extra: &str, time: &str) -> std::path::PathBuf {
     let (x1, z) = (50e-6, 50e-6);
     let rows = [([x1, 50e-6, z], r1, 1), ([x1 + r1 + r2 + gap, 50e-6, z], r2, 1)];
     write_scene(
         tag,
         &format!(
-            "[box]\nsize_um = [200.0, 100.0, 100.0]\n[start]\ncsv = \"start.csv\"\n[forces]\n{forces}\n{extra}\n[time]\nduration_s = 1.0\n[watchdog]\nmax_overlap_over_rmin = 0.9\nmax_speed_m_per_s = 10.0\n"
+            "[box]\nsize_um = [200.0, 100.0, 100.0]\n[start]\ncsv = \"start.csv\"\n[forces]\n{forces}\n{extra}\n[time]\nduration_s = 1.0\n{time}\n[watchdog]\nmax_overlap_over_rmin = 0.9\nmax_speed_m_per_s = 10.0\n"
         ),
         Some(&csv(&rows)),
     )
@@ -27,11 +27,7 @@ fn adhesive_overlap_follows_eq_23_and_settles_at_a_quarter_radius() {
     let r = 0.8e-6;
     let mut errors = Vec::new();
     for c in [20.0, 40.0, 80.0] {
-        let path = pair_scene("eq23", r, r, 0.0, NO_BODY_FORCES, "");
-        let text = std::fs::read_to_string(&path)
-            .unwrap()
-            .replace("duration_s = 1.0", &format!("duration_s = 1.0\nsafety_factor = {c}"));
-        std::fs::write(&path, text).unwrap();
+        let path = pair_scene("eq23", r, r, 0.0, NO_BODY_FORCES, "", &format!("safety_factor = {c}"));
         let (_, mut sim) = simulation(&path);
         let inter = sim.model.contact(0, 0, r, r).unwrap();
         let law = inter.adhesion.unwrap();
@@ -71,11 +67,8 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
         let (r1, r2) = (1e-6, 1e-6 * ratio);
         let v = 1e-3;
         let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
-        let path = pair_scene("restitution", r1, r2, 1e-9, &forces, &format!("[contact]\nrestitution = {e}"));
-        let text = std::fs::read_to_string(&path)
-            .unwrap()
-            .replace("duration_s = 1.0", "duration_s = 1.0\nsafety_factor = 400.0");
-        std::fs::write(&path, text).unwrap();
+        let contact = format!("[contact]\nrestitution = {e}");
+        let path = pair_scene("restitution", r1, r2, 1e-9, &forces, &contact, "safety_factor = 400.0");
         let (_, mut sim) = simulation(&path);
         let inter = sim.model.contact(0, 0, r1, r2).unwrap();
         let tc = inter.contact.collision_time(inter.effective_mass);
@@ -122,11 +115,8 @@ fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
     let (r, v, gap, e) = (1e-6, 1e-3, 1e-9, 0.01);
     for c in [10.0, 12.0, 50.0] {
         let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
-        let path = pair_scene("rebound", r, r, gap, &forces, &format!("[contact]\nrestitution = {e}"));
-        let text = std::fs::read_to_string(&path)
-            .unwrap()
-            .replace("duration_s = 1.0", &format!("duration_s = 1.0\nsafety_factor = {c}"));
-        std::fs::write(&path, text).unwrap();
+        let contact = format!("[contact]\nrestitution = {e}");
+        let path = pair_scene("rebound", r, r, gap, &forces, &contact, &format!("safety_factor = {c}"));
         let (_, mut sim) = simulation(&path);
         let inter = sim.model.contact(0, 0, r, r).unwrap();
         let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);
@@ -195,11 +185,9 @@ fn mass_scaling_keeps_restitution_and_settling_speed_and_lengthens_dt() {
 
     let (r1, r2, v, e) = (1e-6, 2e-6, 1e-3, 0.3);
     let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
-    let path = pair_scene("mass-scale-e", r1, r2, 1e-9, &forces, &format!("[contact]\nrestitution = {e}"));
-    let text = std::fs::read_to_string(&path)
-        .unwrap()
-        .replace("duration_s = 1.0", "duration_s = 1.0\nsafety_factor = 400.0\nmass_scale = 100.0");
-    std::fs::write(&path, text).unwrap();
+    let contact = format!("[contact]\nrestitution = {e}");
+    let time = "safety_factor = 400.0\nmass_scale = 100.0";
+    let path = pair_scene("mass-scale-e", r1, r2, 1e-9, &forces, &contact, time);
     let (_, mut sim) = simulation(&path);
     let i1 = sim.state.id.iter().position(|&i| i == 1).unwrap();
     sim.state.velocity[i1].x = -v;
