@@ -298,6 +298,9 @@ impl Model {
     /// that would bring it within a tenth of that.
     pub fn rebound_warning(&self) -> Option<String> {
         let limit = &self.damped_limit;
+        if !limit.step.is_finite() {
+            return None;
+        }
         let rebound = limit.restitution_at(self.dt);
         if (rebound - limit.restitution).abs() <= REBOUND_TOLERANCE {
             return None;
