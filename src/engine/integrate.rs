@@ -182,33 +182,38 @@ mod tests {
     fn the_stability_bound_separates_decay_from_growth_of_the_scheme() {
         assert!((max_stable_step(1.0, 0.0) - 2.0).abs() < 1e-12, "undamped velocity Verlet: w = 2");
         for e in [0.01f64, 0.1, 0.5, 0.9] {
-            let zeta = -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt();
+            let zeta = damping_ratio(e);
             let bound = max_stable_step(1.0, zeta);
             assert!(amplitude_after(0.98 * bound, zeta, 20_000) < 1.0, "e = {e}: decays below the bound");
             assert!(amplitude_after(1.05 * bound, zeta, 50_000) > 1e3, "e = {e}: grows above it");
         }
-        let zeta = -(0.01f64).ln() / (std::f64::consts::PI.powi(2) + (0.01f64).ln().powi(2)).sqrt();
-        let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
-        let c_min = tc / max_stable_step(1.0, zeta);
+        let zeta = damping_ratio(0.01);
+        let c_min = collision_time(zeta) / max_stable_step(1.0, zeta);
         assert!((9.9..10.0).contains(&c_min), "e = 0.01 needs c >= {c_min}");
     }
 
+    /// The damping ratio of restitution `e` (Eq 27).
     fn damping_ratio(e: f64) -> f64 {
         -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt()
+    }
+
+    /// The collision time of the unit oscillator (omega0 = 1) of damping ratio `zeta` (Eq 24).
+    fn collision_time(zeta: f64) -> f64 {
+        std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()
     }
 
     #[test]
     fn the_scheme_restitution_tends_to_e_and_departs_from_it_near_the_stability_limit() {
         for e in [0.01f64, 0.5, 0.9] {
             let zeta = damping_ratio(e);
-            let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
+            let tc = collision_time(zeta);
             let at = |c: f64| mean_restitution_at_step(tc / c, zeta);
             assert!((at(2000.0) - e).abs() < 0.002 * e.max(0.1), "e = {e}: {} at c = 2000", at(2000.0));
             // First order in dt at worst: the error shrinks with c.
             assert!((at(100.0) - e).abs() < (at(30.0) - e).abs(), "e = {e}");
         }
         let zeta = damping_ratio(0.01);
-        let tc = std::f64::consts::PI / (1.0 - zeta * zeta).sqrt();
+        let tc = collision_time(zeta);
         let near_limit = mean_restitution_at_step(tc / 10.0, zeta);
         assert!(near_limit > 0.3, "e = 0.01 at c = 10 rebounds at {near_limit}");
         let at_20 = mean_restitution_at_step(tc / 20.0, zeta);
