@@ -10,13 +10,14 @@ pub struct Domain {
 }
 
 impl Domain {
-    /// The separation vector from `a` to `b`, with the minimum image across periodic sides.
+    /// The separation vector from `a` to `b`, with the minimum image across periodic sides
+    /// (both inside the box, so the image is at most one box away).
     #[inline(always)]
     pub fn separation(&self, a: DVec3, b: DVec3) -> DVec3 {
         let mut d = b - a;
         if self.periodic_sides {
-            d.x -= self.size.x * (d.x / self.size.x).round();
-            d.y -= self.size.y * (d.y / self.size.y).round();
+            d.x = minimum_image(d.x, self.size.x);
+            d.y = minimum_image(d.y, self.size.y);
         }
         d
     }
@@ -30,29 +31,27 @@ impl Domain {
     /// Wall force on a sphere at `p` with velocity `v`, radius `r`, wall stiffness `k` and damping `g` [N].
     #[inline(always)]
     pub fn wall_force(&self, p: DVec3, v: DVec3, r: f64, k: f64, g: f64) -> DVec3 {
+        // Selects, not branches: which particles touch a wall follows no pattern in memory.
+        let push = |overlap: f64, velocity: f64| if overlap > 0.0 { k * overlap - g * velocity } else { 0.0 };
+        let pull = |overlap: f64, velocity: f64| if overlap > 0.0 { k * overlap + g * velocity } else { 0.0 };
         let mut f = DVec3::ZERO;
-        let overlap = r - p.z;
-        if overlap > 0.0 {
-            f.z += k * overlap - g * v.z;
-        }
+        f.z += push(r - p.z, v.z);
         if !self.periodic_sides {
-            let o = r - p.x;
-            if o > 0.0 {
-                f.x += k * o - g * v.x;
-            }
-            let o = r - (self.size.x - p.x);
-            if o > 0.0 {
-                f.x -= k * o + g * v.x;
-            }
-            let o = r - p.y;
-            if o > 0.0 {
-                f.y += k * o - g * v.y;
-            }
-            let o = r - (self.size.y - p.y);
-            if o > 0.0 {
-                f.y -= k * o + g * v.y;
-            }
+            f.x += push(r - p.x, v.x);
+            f.x -= pull(r - (self.size.x - p.x), v.x);
+            f.y += push(r - p.y, v.y);
+            f.y -= pull(r - (self.size.y - p.y), v.y);
         }
         f
     }
+}
+
+/// `d` shifted by one box length `size` when it spans more than half the box; a select that
+/// the force kernel repeats in vector form.
+#[inline(always)]
+fn minimum_image(d: f64, size: f64) -> f64 {
+    let half = 0.5 * size;
+    let above = if d > half { size } else { 0.0 };
+    let below = if d < -half { size } else { 0.0 };
+    d - above + below
 }

@@ -1,59 +1,216 @@
 //! Force evaluation whose result does not depend on the thread count. Each particle's force
-//! is its body, drag and wall forces, then its pair forces added in pair-index order. On one
-//! thread that order comes from a plain scatter over the half list; on several, each pair's
-//! force goes to its own slot (in parallel) and each particle gathers its slots through the
-//! incidence list, which holds them in the same pair-index order, so the sums are the same
-//! floating-point operations in the same order, bit for bit.
+//! is its body, drag and wall forces, then its pair forces added in pair-index order. The
+//! pair forces are computed in blocks, each pair's force into its own slot; on one thread the
+//! slots of a block are then scattered in pair order, on several each particle gathers its
+//! slots through the incidence list, which holds them in the same pair-index order. So the
+//! sums are the same floating-point operations in the same order, bit for bit.
+//!
+//! On x86-64 with AVX2 the pairs go through the arithmetic four at a time ([`avx2`]), so
+//! that the root and the division, which bound the scalar loop, are shared by four pairs.
+//! The vector and the scalar forms of each operation round alike (IEEE 754, and Rust fuses
+//! no multiply-adds), so the result is the same on machines with and without AVX2.
 
 use super::domain::Domain;
 use super::neighbours::NeighbourList;
-use super::state::State;
+use super::state::{Kinematics, State};
 use glam::DVec3;
 use rayon::prelude::*;
+
+/// Pairs whose forces are held in slots at a time on the serial path: small enough that
+/// the slots stay in the L1 cache between their computation and their scatter.
+const BLOCK: usize = 512;
+
+/// Fewer pairs than this are summed on one thread whatever the pool size.
+const PARALLEL_MIN_PAIRS: usize = 16_384;
+
+/// The forces of pairs `k0..k0 + out.len()` on their first particles [N], into `out`.
+fn pair_forces(state: &State, list: &NeighbourList, domain: &Domain, k0: usize, out: &mut [DVec3]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        let whole = out.len() / avx2::LANES * avx2::LANES;
+        // SAFETY: the CPU has AVX2, and every pair of the list indexes `state`'s arrays
+        // (the list was built over them).
+        unsafe { avx2::pair_forces(state, list, domain, k0, &mut out[..whole]) };
+        for (j, slot) in out.iter_mut().enumerate().skip(whole) {
+            *slot = pair_force(state, list, domain, k0 + j);
+        }
+        return;
+    }
+    for (j, slot) in out.iter_mut().enumerate() {
+        *slot = pair_force(state, list, domain, k0 + j);
+    }
+}
 
 /// Force of pair `k` on its first particle [N] (the second gets the opposite), from Eq 14:
 /// the spring-dashpot repulsion k delta + gamma d(delta)/dt in contact, minus the adhesion
 /// (held in contact, the shifted law between contact and cutoff), along the line of centres.
+/// [`avx2::pair_forces`] does the same operations, in the same order, on four pairs at once.
 #[inline(always)]
 pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
     let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-    let p = &list.params[k];
-    let d = domain.separation(state.position[a], state.position[b]);
-    let r = d.length();
-    let gap = r - p.radius_sum;
-    // Half the pairs of a dense bed touch: a select, not a branch, keeps the loop from
-    // mispredicting on every other pair. One division serves the normal and the speed.
+    let p = &list.params;
+    let (ka, kb) = (&state.kinematics[a], &state.kinematics[b]);
+    let lane = |v: &[f64; 4]| DVec3::new(v[0], v[1], v[2]);
+    let d = domain.separation(lane(&ka.position), lane(&kb.position));
+    let u = lane(&ka.predicted_velocity) - lane(&kb.predicted_velocity);
+    let r = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
+    let gap = r - p.radius_sum[k];
+    // One division serves the normal and the speed.
     let inv_r = 1.0 / r;
-    let approach = (state.predicted_velocity[a] - state.predicted_velocity[b]).dot(d) * inv_r;
-    let contact = p.stiffness * -gap + p.damping * approach - p.adhesion_in_contact;
+    let approach = (u.x * d.x + u.y * d.y + u.z * d.z) * inv_r;
+    let contact = p.stiffness[k] * -gap + p.damping[k] * approach - p.adhesion_in_contact[k];
+    // Half the pairs of a dense bed touch: a select, not a branch.
     let mut repulsion = if gap < 0.0 { contact } else { 0.0 };
-    if gap >= 0.0 && gap < p.cutoff {
-        if let Some(law) = &list.laws[k] {
-            repulsion = -law.adhesion(gap);
-        }
+    if gap >= 0.0 && gap < p.cutoff[k] {
+        repulsion = adhesion_out_of_contact(list, k, gap, repulsion);
     }
-    d * (-repulsion * inv_r)
+    let scale = -repulsion * inv_r;
+    DVec3::new(d.x * scale, d.y * scale, d.z * scale)
 }
 
-/// Fewer pairs than this are summed on one thread whatever the pool size.
-const PARALLEL_MIN_PAIRS: usize = 16_384;
+/// The repulsion of pair `k` between contact and its cutoff: minus the shifted adhesion law.
+#[inline]
+fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: f64) -> f64 {
+    list.laws[k].map_or(repulsion, |law| -law.adhesion(gap))
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Domain, Kinematics, NeighbourList, State, adhesion_out_of_contact};
+    use glam::DVec3;
+    use std::arch::x86_64::*;
+
+    pub const LANES: usize = 4;
+
+    /// [`super::pair_force`] on pairs `k0..k0 + out.len()`, four at a time; `out.len()` is a
+    /// multiple of four.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, and every pair in range must index `state.kinematics`.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn pair_forces(state: &State, list: &NeighbourList, domain: &Domain, k0: usize, out: &mut [DVec3]) {
+        debug_assert_eq!(out.len() % LANES, 0);
+        let kin = state.kinematics.as_ptr();
+        let p = &list.params;
+        let (size_x, size_y) = (_mm256_set1_pd(domain.size.x), _mm256_set1_pd(domain.size.y));
+        let (half_x, half_y) = (_mm256_set1_pd(0.5 * domain.size.x), _mm256_set1_pd(0.5 * domain.size.y));
+        let zero = _mm256_setzero_pd();
+        for (j, batch) in out.chunks_exact_mut(LANES).enumerate() {
+            let k = k0 + j * LANES;
+            let first = &list.first[k..k + LANES];
+            let second = &list.second[k..k + LANES];
+            // Each lane's separation and relative velocity as [x, y, z, 0], then transposed.
+            let mut d = [zero; LANES];
+            let mut u = [zero; LANES];
+            for l in 0..LANES {
+                // SAFETY: the caller's guarantee: both particles are in `state`.
+                let (ka, kb): (&Kinematics, &Kinematics) =
+                    unsafe { (&*kin.add(first[l] as usize), &*kin.add(second[l] as usize)) };
+                d[l] = _mm256_sub_pd(load(&kb.position), load(&ka.position));
+                u[l] = _mm256_sub_pd(load(&ka.predicted_velocity), load(&kb.predicted_velocity));
+            }
+            let [mut dx, mut dy, dz, _] = transpose(d);
+            let [ux, uy, uz, _] = transpose(u);
+            if domain.periodic_sides {
+                dx = minimum_image(dx, size_x, half_x);
+                dy = minimum_image(dy, size_y, half_y);
+            }
+            let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
+            let r = _mm256_sqrt_pd(r2);
+            let gap = _mm256_sub_pd(r, load(&p.radius_sum[k..k + LANES]));
+            let inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
+            let dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, dx), _mm256_mul_pd(uy, dy)), _mm256_mul_pd(uz, dz));
+            let approach = _mm256_mul_pd(dot, inv_r);
+            let neg_gap = _mm256_xor_pd(gap, _mm256_set1_pd(-0.0));
+            let contact = _mm256_sub_pd(
+                _mm256_add_pd(
+                    _mm256_mul_pd(load(&p.stiffness[k..k + LANES]), neg_gap),
+                    _mm256_mul_pd(load(&p.damping[k..k + LANES]), approach),
+                ),
+                load(&p.adhesion_in_contact[k..k + LANES]),
+            );
+            let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
+            let mut repulsion = _mm256_and_pd(touching, contact);
+            let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, load(&p.cutoff[k..k + LANES])));
+            if _mm256_movemask_pd(within_cutoff) != 0 {
+                let (mut g, mut rep) = ([0.0; LANES], [0.0; LANES]);
+                // SAFETY: four f64 fit in [f64; 4].
+                unsafe {
+                    _mm256_storeu_pd(g.as_mut_ptr(), gap);
+                    _mm256_storeu_pd(rep.as_mut_ptr(), repulsion);
+                }
+                let mask = _mm256_movemask_pd(within_cutoff);
+                for l in 0..LANES {
+                    if mask & (1 << l) != 0 {
+                        rep[l] = adhesion_out_of_contact(list, k + l, g[l], rep[l]);
+                    }
+                }
+                repulsion = load(&rep);
+            }
+            let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, _mm256_set1_pd(-0.0)), inv_r);
+            let (mut fx, mut fy, mut fz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+            // SAFETY: four f64 fit in [f64; 4].
+            unsafe {
+                _mm256_storeu_pd(fx.as_mut_ptr(), _mm256_mul_pd(dx, scale));
+                _mm256_storeu_pd(fy.as_mut_ptr(), _mm256_mul_pd(dy, scale));
+                _mm256_storeu_pd(fz.as_mut_ptr(), _mm256_mul_pd(dz, scale));
+            }
+            for l in 0..LANES {
+                batch[l] = DVec3::new(fx[l], fy[l], fz[l]);
+            }
+        }
+    }
+
+    /// Four f64 from the start of `v`.
+    #[inline(always)]
+    fn load(v: &[f64]) -> __m256d {
+        assert!(v.len() >= LANES);
+        // SAFETY: `v` holds at least four f64; AVX2 is enabled where this is inlined.
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    }
+
+    /// Rows to columns of a 4 x 4 matrix.
+    #[inline(always)]
+    fn transpose([r0, r1, r2, r3]: [__m256d; 4]) -> [__m256d; 4] {
+        // SAFETY: AVX2 is enabled where this is inlined.
+        unsafe {
+            let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+            let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        }
+    }
+
+    /// [`Domain::separation`]'s minimum image along one periodic side.
+    #[inline(always)]
+    fn minimum_image(d: __m256d, size: __m256d, half: __m256d) -> __m256d {
+        // SAFETY: AVX2 is enabled where this is inlined.
+        unsafe {
+            let above = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(d, half), size);
+            let below = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d, _mm256_xor_pd(half, _mm256_set1_pd(-0.0))), size);
+            _mm256_add_pd(_mm256_sub_pd(d, above), below)
+        }
+    }
+}
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
 /// `integrate::kick_drift`), using `pair_slots` as scratch.
 pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
+        let mut slots = [DVec3::ZERO; BLOCK];
         let mut force = std::mem::take(&mut state.force);
-        // The first particle's sum stays in a register across its run of pairs, instead of
-        // a store and reload per pair; the additions are the same, in the same order.
-        for a in 0..force.len() {
-            let mut sum = force[a];
-            for k in list.first_start[a] as usize..list.first_start[a + 1] as usize {
-                let s = pair_force(state, list, domain, k);
-                sum += s;
-                force[list.second[k] as usize] -= s;
+        for k0 in (0..list.len()).step_by(BLOCK) {
+            let block = &mut slots[..BLOCK.min(list.len() - k0)];
+            pair_forces(state, list, domain, k0, block);
+            for (s, (&a, &b)) in block.iter().zip(list.first[k0..].iter().zip(&list.second[k0..])) {
+                force[a as usize] += *s;
+                force[b as usize] -= *s;
             }
-            force[a] = sum;
         }
         state.force = force;
         return;
@@ -61,8 +218,8 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
     pair_slots.resize(list.len(), DVec3::ZERO);
     {
         let st: &State = state;
-        pair_slots.par_iter_mut().enumerate().with_min_len(2048).for_each(|(k, slot)| {
-            *slot = pair_force(st, list, domain, k);
+        pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
+            pair_forces(st, list, domain, c * BLOCK, block);
         });
     }
     let slots: &[DVec3] = pair_slots;

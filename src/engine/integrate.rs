@@ -10,15 +10,21 @@ use super::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
 
+/// Particles per chunk of the integration passes: one task's share on several threads, and
+/// long enough that a chunk's loop runs without bounds checks at full speed.
+const CHUNK: usize = 4096;
+
 /// First half kick and drift (v += f/m dt/2, x += v dt), the predicted end-of-step velocity,
 /// and, in the same pass, the forces that need no neighbour (body, drag, walls) into `force`,
 /// where the pair forces are then added. Returns the two largest squared displacements [m^2]
-/// from `reference`, the positions of the last neighbour-list build, largest first.
+/// from `reference`, the positions of the last neighbour-list build, largest first (infinite
+/// when there is no such build).
 pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3]) -> (f64, f64) {
+    let n = state.len();
     let State {
         position,
         velocity,
-        predicted_velocity,
+        kinematics,
         force,
         inv_mass,
         body_force,
@@ -28,20 +34,34 @@ pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec
         wall_damping,
         ..
     } = state;
+    let has_reference = reference.len() == n;
     position
-        .par_iter_mut()
-        .zip(velocity.par_iter_mut())
-        .zip(predicted_velocity.par_iter_mut())
-        .zip(force.par_iter_mut())
+        .par_chunks_mut(CHUNK)
+        .zip(velocity.par_chunks_mut(CHUNK))
+        .zip(kinematics.par_chunks_mut(CHUNK))
+        .zip(force.par_chunks_mut(CHUNK))
         .enumerate()
-        .with_min_len(2048)
-        .map(|(i, (((x, v), vp), f))| {
-            let half_kick = *f * (0.5 * dt * inv_mass[i]);
-            *v += half_kick;
-            *vp = *v + half_kick;
-            *x = domain.wrap(*x + *v * dt);
-            *f = own_force(domain, *x, *vp, body_force[i], drag[i], radius[i], wall_stiffness[i], wall_damping[i]);
-            (reference.get(i).map_or(f64::INFINITY, |r| x.distance_squared(*r)), 0.0)
+        .map(|(c, (((x, v), kin), f))| {
+            let range = c * CHUNK..c * CHUNK + x.len();
+            let (im, body, drag, r) =
+                (&inv_mass[range.clone()], &body_force[range.clone()], &drag[range.clone()], &radius[range.clone()]);
+            let (wk, wg) = (&wall_stiffness[range.clone()], &wall_damping[range.clone()]);
+            let mut moved = (0.0, 0.0);
+            for i in 0..x.len() {
+                let half_kick = f[i] * (0.5 * dt * im[i]);
+                v[i] += half_kick;
+                let vp = v[i] + half_kick;
+                x[i] = domain.wrap(x[i] + v[i] * dt);
+                kin[i].set(x[i], vp);
+                f[i] = own_force(domain, x[i], vp, body[i], drag[i], r[i], wk[i], wg[i]);
+                let d2 = if has_reference { x[i].distance_squared(reference[range.start + i]) } else { f64::INFINITY };
+                // A branch that is almost never taken, instead of a chain of maxima from one
+                // particle to the next.
+                if d2 > moved.1 {
+                    moved = if d2 > moved.0 { (d2, moved.0) } else { (moved.0, d2) };
+                }
+            }
+            moved
         })
         .reduce(|| (0.0, 0.0), two_largest)
 }
@@ -136,7 +156,7 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
         state.force[i] = own_force(
             domain,
             state.position[i],
-            state.predicted_velocity[i],
+            state.kinematics[i].predicted_velocity(),
             state.body_force[i],
             state.drag[i],
             state.radius[i],
@@ -149,9 +169,11 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
 /// Second half kick: v += f/m dt/2.
 pub fn kick(state: &mut State, dt: f64) {
     let State { velocity, force, inv_mass, .. } = state;
-    velocity.par_iter_mut().zip(force.par_iter().zip(inv_mass.par_iter())).with_min_len(2048).for_each(
+    velocity.par_chunks_mut(CHUNK).zip(force.par_chunks(CHUNK).zip(inv_mass.par_chunks(CHUNK))).for_each(
         |(v, (f, im))| {
-            *v += *f * (0.5 * dt * im);
+            for ((v, f), im) in v.iter_mut().zip(f).zip(im) {
+                *v += *f * (0.5 * dt * im);
+            }
         },
     );
 }

@@ -89,6 +89,7 @@ impl Simulation {
             st.position[i] = DVec3::from_array(frame.position[id]);
             st.velocity[i] = DVec3::from_array(frame.velocity[id]);
             st.force[i] = DVec3::from_array(frame.force[id]);
+            st.kinematics[i] = state::Kinematics::new(st.position[i], st.velocity[i]);
         }
         sim.step = frame.step;
         sim.time = frame.time;
@@ -147,16 +148,16 @@ impl Simulation {
         let mut out = Vec::new();
         for k in 0..list.len() {
             let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-            let p = &list.params[k];
+            let p = &list.params;
             let d = self.domain.separation(st.position[a], st.position[b]);
             let r = d.length();
-            let gap = r - p.radius_sum;
-            if gap >= p.cutoff && gap >= 0.0 {
+            let gap = r - p.radius_sum[k];
+            if gap >= p.cutoff[k] && gap >= 0.0 {
                 continue;
             }
             let (normal_force, adhesion) = if gap < 0.0 {
                 let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
-                (p.stiffness * -gap + p.damping * approach, p.adhesion_in_contact)
+                (p.stiffness[k] * -gap + p.damping[k] * approach, p.adhesion_in_contact[k])
             } else {
                 (0.0, list.laws[k].map_or(0.0, |l| l.adhesion(gap)))
             };

@@ -11,24 +11,37 @@ use crate::physics::adhesion::Adhesion;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// What the force loop needs of one pair, fixed while the pair is in the list.
-#[derive(Debug, Clone, Copy)]
+/// What the force loop needs of the pairs, fixed while a pair is in the list: one array per
+/// field, indexed by pair, so that a batch of consecutive pairs loads a field as one vector.
+#[derive(Debug, Clone, Default)]
 pub struct PairParams {
     /// R_i + R_j [m].
-    pub radius_sum: f64,
+    pub radius_sum: Vec<f64>,
     /// Adhesion cutoff gap [m]; zero without adhesion.
-    pub cutoff: f64,
-    pub stiffness: f64,
-    pub damping: f64,
+    pub cutoff: Vec<f64>,
+    /// Contact stiffness [N/m].
+    pub stiffness: Vec<f64>,
+    /// Contact damping [kg/s].
+    pub damping: Vec<f64>,
     /// Adhesive force held while in contact [N], attraction positive.
-    pub adhesion_in_contact: f64,
+    pub adhesion_in_contact: Vec<f64>,
+}
+
+impl PairParams {
+    fn bytes(&self) -> usize {
+        8 * (self.radius_sum.capacity()
+            + self.cutoff.capacity()
+            + self.stiffness.capacity()
+            + self.damping.capacity()
+            + self.adhesion_in_contact.capacity())
+    }
 }
 
 #[derive(Debug, Default)]
 pub struct NeighbourList {
     pub first: Vec<u32>,
     pub second: Vec<u32>,
-    pub params: Vec<PairParams>,
+    pub params: PairParams,
     /// The adhesion law of each pair, evaluated only between contact and cutoff.
     pub laws: Vec<Option<Adhesion>>,
     /// Pairs touching each particle: `incident[start[p]..start[p + 1]]`, each a pair index
@@ -152,7 +165,7 @@ impl NeighbourList {
             }
         }
         self.first_start.push(self.first.len() as u32);
-        let (params, laws): (Vec<PairParams>, Vec<Option<Adhesion>>) = self
+        let interactions: Vec<_> = self
             .first
             .par_iter()
             .zip(&self.second)
@@ -163,18 +176,18 @@ impl NeighbourList {
                 let inter = model
                     .contact(ma, mb, st.radius[a], st.radius[b])
                     .expect("every pair of the scene was given a stiffness when the model was built");
-                let params = PairParams {
-                    radius_sum: st.radius[a] + st.radius[b],
-                    cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
-                    stiffness: inter.contact.stiffness,
-                    damping: inter.contact.damping,
-                    adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
-                };
-                (params, inter.adhesion)
+                (st.radius[a] + st.radius[b], inter)
             })
-            .unzip();
-        self.params = params;
-        self.laws = laws;
+            .collect();
+        let field = |f: &dyn Fn(&(f64, crate::model::Interaction)) -> f64| interactions.iter().map(f).collect();
+        self.params = PairParams {
+            radius_sum: field(&|(sum, _)| *sum),
+            cutoff: field(&|(_, i)| i.adhesion.map_or(0.0, |l| l.cutoff)),
+            stiffness: field(&|(_, i)| i.contact.stiffness),
+            damping: field(&|(_, i)| i.contact.damping),
+            adhesion_in_contact: field(&|(_, i)| i.adhesion.map_or(0.0, |l| l.in_contact())),
+        };
+        self.laws = interactions.iter().map(|(_, i)| i.adhesion).collect();
 
         let mut count = vec![0u32; n + 1];
         for (&a, &b) in self.first.iter().zip(&self.second) {
@@ -208,7 +221,7 @@ impl NeighbourList {
         }
         b(&self.first)
             + b(&self.second)
-            + b(&self.params)
+            + self.params.bytes()
             + b(&self.laws)
             + b(&self.start)
             + b(&self.first_start)

@@ -4,6 +4,39 @@ use crate::model::Model;
 use crate::scene::insertion::Seeded;
 use glam::DVec3;
 
+/// A particle's position and predicted velocity, each padded to four lanes, so that the pair
+/// kernel loads each with one aligned vector load and the pair's two particles cost two cache
+/// lines.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(64))]
+pub struct Kinematics {
+    /// Centre [m], then 0.
+    pub position: [f64; 4],
+    /// The velocity the step will end with, predicted from the last force (v + f/m dt/2 after
+    /// the first kick) [m/s], then 0; damping and drag use it (see `integrate`).
+    pub predicted_velocity: [f64; 4],
+}
+
+impl Kinematics {
+    pub fn new(position: DVec3, predicted_velocity: DVec3) -> Self {
+        let pad = |v: DVec3| [v.x, v.y, v.z, 0.0];
+        Kinematics { position: pad(position), predicted_velocity: pad(predicted_velocity) }
+    }
+
+    /// Element by element: a whole record built on the stack and copied would be read back
+    /// in wider pieces than it was written, which the store buffer cannot forward.
+    #[inline(always)]
+    pub fn set(&mut self, position: DVec3, predicted_velocity: DVec3) {
+        (self.position[0], self.position[1], self.position[2]) = (position.x, position.y, position.z);
+        let v = &mut self.predicted_velocity;
+        (v[0], v[1], v[2]) = (predicted_velocity.x, predicted_velocity.y, predicted_velocity.z);
+    }
+
+    pub fn predicted_velocity(&self) -> DVec3 {
+        DVec3::new(self.predicted_velocity[0], self.predicted_velocity[1], self.predicted_velocity[2])
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct State {
     /// Stable particle id (the insertion order); the arrays themselves are reordered.
@@ -12,9 +45,8 @@ pub struct State {
     pub position: Vec<DVec3>,
     /// Velocity [m/s].
     pub velocity: Vec<DVec3>,
-    /// The velocity the step will end with, predicted from the last force (v + f/m dt/2 after
-    /// the first kick) [m/s]; damping and drag use it (see `integrate`).
-    pub predicted_velocity: Vec<DVec3>,
+    /// What the pair forces read of each particle, in one cache line.
+    pub kinematics: Vec<Kinematics>,
     /// Total force of the last evaluation [N].
     pub force: Vec<DVec3>,
     /// Radius [m].
@@ -40,7 +72,7 @@ impl State {
             s.id.push(id as u32);
             s.position.push(DVec3::from_array(p.position));
             s.velocity.push(DVec3::from_array(p.velocity));
-            s.predicted_velocity.push(DVec3::from_array(p.velocity));
+            s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), DVec3::from_array(p.velocity)));
             s.force.push(DVec3::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);
@@ -73,7 +105,7 @@ impl State {
         apply(&mut self.id, order);
         apply(&mut self.position, order);
         apply(&mut self.velocity, order);
-        apply(&mut self.predicted_velocity, order);
+        apply(&mut self.kinematics, order);
         apply(&mut self.force, order);
         apply(&mut self.radius, order);
         apply(&mut self.material, order);
@@ -92,7 +124,7 @@ impl State {
         b(&self.id)
             + b(&self.position)
             + b(&self.velocity)
-            + b(&self.predicted_velocity)
+            + b(&self.kinematics)
             + b(&self.force)
             + b(&self.radius)
             + b(&self.material)
