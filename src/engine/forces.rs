@@ -1,9 +1,9 @@
 //! Force evaluation whose result does not depend on the thread count. Each particle's force
-//! is its body, drag and wall forces, then its pair forces added in pair-index order. The
-//! pair forces are computed in blocks, each pair's force into its own slot; on one thread the
-//! slots of a block are then scattered in pair order, on several each particle gathers its
-//! slots through the incidence list, which holds them in the same pair-index order. So the
-//! sums are the same floating-point operations in the same order, bit for bit.
+//! is its body, drag and wall forces, then its pair forces added in pair-index order. On one
+//! thread each pair's force is scattered to its two particles as it is computed, in pair
+//! order; on several each pair's force goes to its own slot (in parallel) and each particle
+//! gathers its slots through the incidence list, which holds them in the same pair-index
+//! order. So the sums are the same floating-point operations in the same order, bit for bit.
 //!
 //! On x86-64 with AVX2 the pairs go through the arithmetic four at a time ([`avx2`]), so
 //! that the root and the division, which bound the scalar loop, are shared by four pairs.
@@ -13,31 +13,44 @@
 use super::domain::Domain;
 use super::neighbours::NeighbourList;
 use super::state::{Kinematics, State};
+use std::ops::Range;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Pairs whose forces are held in slots at a time on the serial path: small enough that
-/// the slots stay in the L1 cache between their computation and their scatter.
-const BLOCK: usize = 512;
+/// Pairs per task on the parallel path.
+const BLOCK: usize = 2048;
 
 /// Fewer pairs than this are summed on one thread whatever the pool size.
 const PARALLEL_MIN_PAIRS: usize = 16_384;
 
-/// The forces of pairs `k0..k0 + out.len()` on their first particles [N], into `out`.
-fn pair_forces(state: &State, list: &NeighbourList, domain: &Domain, k0: usize, out: &mut [DVec3]) {
+/// Calls `sink(k, f)` with the force `f` [N] of each pair `k` of `pairs` on its first
+/// particle, in pair order.
+#[inline(always)]
+fn for_each_pair_force(
+    kin: &[Kinematics],
+    list: &NeighbourList,
+    domain: &Domain,
+    pairs: Range<usize>,
+    mut sink: impl FnMut(usize, DVec3),
+) {
+    let mut scalar_from = pairs.start;
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        let whole = out.len() / avx2::LANES * avx2::LANES;
-        // SAFETY: the CPU has AVX2, and every pair of the list indexes `state`'s arrays
-        // (the list was built over them).
-        unsafe { avx2::pair_forces(state, list, domain, k0, &mut out[..whole]) };
-        for (j, slot) in out.iter_mut().enumerate().skip(whole) {
-            *slot = pair_force(state, list, domain, k0 + j);
+        scalar_from = pairs.end - pairs.len() % avx2::LANES;
+        let batches = pairs.start..scalar_from;
+        // SAFETY: the CPU has AVX2, and every pair of the list indexes `kin` (the list was
+        // built over these particles; checked once here).
+        assert!(list.len() >= pairs.end && kin.len() >= list.particles());
+        unsafe {
+            if list.is_adhesive() {
+                avx2::pair_forces::<true>(kin, list, domain, batches, &mut sink)
+            } else {
+                avx2::pair_forces::<false>(kin, list, domain, batches, &mut sink)
+            }
         }
-        return;
     }
-    for (j, slot) in out.iter_mut().enumerate() {
-        *slot = pair_force(state, list, domain, k0 + j);
+    for k in scalar_from..pairs.end {
+        sink(k, pair_force(kin, list, domain, k));
     }
 }
 
@@ -46,15 +59,14 @@ fn pair_forces(state: &State, list: &NeighbourList, domain: &Domain, k0: usize, 
 /// (held in contact, the shifted law between contact and cutoff), along the line of centres.
 /// [`avx2::pair_forces`] does the same operations, in the same order, on four pairs at once.
 #[inline(always)]
-pub fn pair_force(state: &State, list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
-    let (a, b) = (list.first[k] as usize, list.second[k] as usize);
+pub fn pair_force(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
+    let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
     let p = &list.params;
-    let (ka, kb) = (&state.kinematics[a], &state.kinematics[b]);
     let lane = |v: &[f64; 4]| DVec3::new(v[0], v[1], v[2]);
-    let d = domain.separation(lane(&ka.position), lane(&kb.position));
-    let u = lane(&ka.predicted_velocity) - lane(&kb.predicted_velocity);
+    let d = domain.separation(lane(&a.position), lane(&b.position));
+    let u = lane(&a.predicted_velocity) - lane(&b.predicted_velocity);
     let r = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
-    let gap = r - p.radius_sum[k];
+    let gap = r - (b.position[3] + a.position[3]);
     // One division serves the normal and the speed.
     let inv_r = 1.0 / r;
     let approach = (u.x * d.x + u.y * d.y + u.z * d.z) * inv_r;
@@ -76,40 +88,52 @@ fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: 
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Domain, Kinematics, NeighbourList, State, adhesion_out_of_contact};
+    use super::{Domain, Kinematics, NeighbourList, adhesion_out_of_contact};
     use glam::DVec3;
     use std::arch::x86_64::*;
+    use std::ops::Range;
 
     pub const LANES: usize = 4;
 
-    /// [`super::pair_force`] on pairs `k0..k0 + out.len()`, four at a time; `out.len()` is a
-    /// multiple of four.
+    /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
+    /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
+    /// adhesion, and its adhesion fields are not read.
     ///
     /// # Safety
-    /// The CPU must have AVX2, and every pair in range must index `state.kinematics`.
+    /// The CPU must have AVX2, and every pair in range must index `kin`.
     #[target_feature(enable = "avx2")]
-    pub unsafe fn pair_forces(state: &State, list: &NeighbourList, domain: &Domain, k0: usize, out: &mut [DVec3]) {
-        debug_assert_eq!(out.len() % LANES, 0);
-        let kin = state.kinematics.as_ptr();
+    pub unsafe fn pair_forces<const ADHESIVE: bool>(
+        kin: &[Kinematics],
+        list: &NeighbourList,
+        domain: &Domain,
+        pairs: Range<usize>,
+        sink: &mut impl FnMut(usize, DVec3),
+    ) {
+        debug_assert_eq!(pairs.len() % LANES, 0);
+        let kin = kin.as_ptr();
         let p = &list.params;
         let (size_x, size_y) = (_mm256_set1_pd(domain.size.x), _mm256_set1_pd(domain.size.y));
         let (half_x, half_y) = (_mm256_set1_pd(0.5 * domain.size.x), _mm256_set1_pd(0.5 * domain.size.y));
         let zero = _mm256_setzero_pd();
-        for (j, batch) in out.chunks_exact_mut(LANES).enumerate() {
-            let k = k0 + j * LANES;
+        let sign = _mm256_set1_pd(-0.0);
+        // The fourth lane of a position is the radius: flipping its sign in the first
+        // particle makes the difference of the records carry the sum of the radii.
+        let radius_sign = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
+        for k in pairs.step_by(LANES) {
             let first = &list.first[k..k + LANES];
             let second = &list.second[k..k + LANES];
-            // Each lane's separation and relative velocity as [x, y, z, 0], then transposed.
+            // Each lane's separation and relative velocity as [x, y, z, radius sum or 0],
+            // then transposed.
             let mut d = [zero; LANES];
             let mut u = [zero; LANES];
             for l in 0..LANES {
-                // SAFETY: the caller's guarantee: both particles are in `state`.
+                // SAFETY: the caller's guarantee: both particles are in `kin`.
                 let (ka, kb): (&Kinematics, &Kinematics) =
                     unsafe { (&*kin.add(first[l] as usize), &*kin.add(second[l] as usize)) };
-                d[l] = _mm256_sub_pd(load(&kb.position), load(&ka.position));
+                d[l] = _mm256_sub_pd(load(&kb.position), _mm256_xor_pd(load(&ka.position), radius_sign));
                 u[l] = _mm256_sub_pd(load(&ka.predicted_velocity), load(&kb.predicted_velocity));
             }
-            let [mut dx, mut dy, dz, _] = transpose(d);
+            let [mut dx, mut dy, dz, radius_sum] = transpose(d);
             let [ux, uy, uz, _] = transpose(u);
             if domain.periodic_sides {
                 dx = minimum_image(dx, size_x, half_x);
@@ -117,46 +141,34 @@ mod avx2 {
             }
             let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
             let r = _mm256_sqrt_pd(r2);
-            let gap = _mm256_sub_pd(r, load(&p.radius_sum[k..k + LANES]));
+            let gap = _mm256_sub_pd(r, radius_sum);
             let inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
             let dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, dx), _mm256_mul_pd(uy, dy)), _mm256_mul_pd(uz, dz));
             let approach = _mm256_mul_pd(dot, inv_r);
-            let neg_gap = _mm256_xor_pd(gap, _mm256_set1_pd(-0.0));
-            let contact = _mm256_sub_pd(
-                _mm256_add_pd(
-                    _mm256_mul_pd(load(&p.stiffness[k..k + LANES]), neg_gap),
-                    _mm256_mul_pd(load(&p.damping[k..k + LANES]), approach),
-                ),
-                load(&p.adhesion_in_contact[k..k + LANES]),
+            let spring_dashpot = _mm256_add_pd(
+                _mm256_mul_pd(load(&p.stiffness[k..]), _mm256_xor_pd(gap, sign)),
+                _mm256_mul_pd(load(&p.damping[k..]), approach),
             );
+            let contact = _mm256_sub_pd(spring_dashpot, if ADHESIVE { load(&p.adhesion_in_contact[k..]) } else { zero });
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
             let mut repulsion = _mm256_and_pd(touching, contact);
-            let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, load(&p.cutoff[k..k + LANES])));
-            if _mm256_movemask_pd(within_cutoff) != 0 {
-                let (mut g, mut rep) = ([0.0; LANES], [0.0; LANES]);
-                // SAFETY: four f64 fit in [f64; 4].
-                unsafe {
-                    _mm256_storeu_pd(g.as_mut_ptr(), gap);
-                    _mm256_storeu_pd(rep.as_mut_ptr(), repulsion);
-                }
+            if ADHESIVE {
+                let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, load(&p.cutoff[k..])));
                 let mask = _mm256_movemask_pd(within_cutoff);
-                for l in 0..LANES {
-                    if mask & (1 << l) != 0 {
-                        rep[l] = adhesion_out_of_contact(list, k + l, g[l], rep[l]);
+                if mask != 0 {
+                    let (g, mut rep) = (store(gap), store(repulsion));
+                    for l in 0..LANES {
+                        if mask & (1 << l) != 0 {
+                            rep[l] = adhesion_out_of_contact(list, k + l, g[l], rep[l]);
+                        }
                     }
+                    repulsion = load(&rep);
                 }
-                repulsion = load(&rep);
             }
-            let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, _mm256_set1_pd(-0.0)), inv_r);
-            let (mut fx, mut fy, mut fz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-            // SAFETY: four f64 fit in [f64; 4].
-            unsafe {
-                _mm256_storeu_pd(fx.as_mut_ptr(), _mm256_mul_pd(dx, scale));
-                _mm256_storeu_pd(fy.as_mut_ptr(), _mm256_mul_pd(dy, scale));
-                _mm256_storeu_pd(fz.as_mut_ptr(), _mm256_mul_pd(dz, scale));
-            }
+            let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, sign), inv_r);
+            let [fx, fy, fz] = [dx, dy, dz].map(|c| store(_mm256_mul_pd(c, scale)));
             for l in 0..LANES {
-                batch[l] = DVec3::new(fx[l], fy[l], fz[l]);
+                sink(k + l, DVec3::new(fx[l], fy[l], fz[l]));
             }
         }
     }
@@ -167,6 +179,14 @@ mod avx2 {
         assert!(v.len() >= LANES);
         // SAFETY: `v` holds at least four f64; AVX2 is enabled where this is inlined.
         unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    }
+
+    #[inline(always)]
+    fn store(v: __m256d) -> [f64; LANES] {
+        let mut out = [0.0; LANES];
+        // SAFETY: four f64 fit in `out`; AVX2 is enabled where this is inlined.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
     }
 
     /// Rows to columns of a 4 x 4 matrix.
@@ -202,24 +222,19 @@ mod avx2 {
 pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
-        let mut slots = [DVec3::ZERO; BLOCK];
-        let mut force = std::mem::take(&mut state.force);
-        for k0 in (0..list.len()).step_by(BLOCK) {
-            let block = &mut slots[..BLOCK.min(list.len() - k0)];
-            pair_forces(state, list, domain, k0, block);
-            for (s, (&a, &b)) in block.iter().zip(list.first[k0..].iter().zip(&list.second[k0..])) {
-                force[a as usize] += *s;
-                force[b as usize] -= *s;
-            }
-        }
-        state.force = force;
+        let (kin, force) = (&state.kinematics, &mut state.force);
+        for_each_pair_force(kin, list, domain, 0..list.len(), |k, f| {
+            force[list.first[k] as usize] += f;
+            force[list.second[k] as usize] -= f;
+        });
         return;
     }
     pair_slots.resize(list.len(), DVec3::ZERO);
     {
-        let st: &State = state;
+        let kin = &state.kinematics;
         pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
-            pair_forces(st, list, domain, c * BLOCK, block);
+            let k0 = c * BLOCK;
+            for_each_pair_force(kin, list, domain, k0..k0 + block.len(), |k, f| block[k - k0] = f);
         });
     }
     let slots: &[DVec3] = pair_slots;

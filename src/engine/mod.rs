@@ -89,7 +89,7 @@ impl Simulation {
             st.position[i] = DVec3::from_array(frame.position[id]);
             st.velocity[i] = DVec3::from_array(frame.velocity[id]);
             st.force[i] = DVec3::from_array(frame.force[id]);
-            st.kinematics[i] = state::Kinematics::new(st.position[i], st.velocity[i]);
+            st.kinematics[i] = state::Kinematics::new(st.position[i], st.radius[i], st.velocity[i]);
         }
         sim.step = frame.step;
         sim.time = frame.time;
@@ -151,7 +151,7 @@ impl Simulation {
             let p = &list.params;
             let d = self.domain.separation(st.position[a], st.position[b]);
             let r = d.length();
-            let gap = r - p.radius_sum[k];
+            let gap = r - (st.radius[a] + st.radius[b]);
             if gap >= p.cutoff[k] && gap >= 0.0 {
                 continue;
             }

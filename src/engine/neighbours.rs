@@ -15,8 +15,6 @@ use rayon::prelude::*;
 /// field, indexed by pair, so that a batch of consecutive pairs loads a field as one vector.
 #[derive(Debug, Clone, Default)]
 pub struct PairParams {
-    /// R_i + R_j [m].
-    pub radius_sum: Vec<f64>,
     /// Adhesion cutoff gap [m]; zero without adhesion.
     pub cutoff: Vec<f64>,
     /// Contact stiffness [N/m].
@@ -29,8 +27,7 @@ pub struct PairParams {
 
 impl PairParams {
     fn bytes(&self) -> usize {
-        8 * (self.radius_sum.capacity()
-            + self.cutoff.capacity()
+        8 * (self.cutoff.capacity()
             + self.stiffness.capacity()
             + self.damping.capacity()
             + self.adhesion_in_contact.capacity())
@@ -54,6 +51,8 @@ pub struct NeighbourList {
     reference: Vec<DVec3>,
     pub skin: f64,
     pub builds: u64,
+    /// Whether any pair has an adhesion law.
+    adhesive: bool,
 }
 
 impl NeighbourList {
@@ -176,18 +175,18 @@ impl NeighbourList {
                 let inter = model
                     .contact(ma, mb, st.radius[a], st.radius[b])
                     .expect("every pair of the scene was given a stiffness when the model was built");
-                (st.radius[a] + st.radius[b], inter)
+                inter
             })
             .collect();
-        let field = |f: &dyn Fn(&(f64, crate::model::Interaction)) -> f64| interactions.iter().map(f).collect();
+        let field = |f: &dyn Fn(&crate::model::Interaction) -> f64| interactions.iter().map(f).collect();
         self.params = PairParams {
-            radius_sum: field(&|(sum, _)| *sum),
-            cutoff: field(&|(_, i)| i.adhesion.map_or(0.0, |l| l.cutoff)),
-            stiffness: field(&|(_, i)| i.contact.stiffness),
-            damping: field(&|(_, i)| i.contact.damping),
-            adhesion_in_contact: field(&|(_, i)| i.adhesion.map_or(0.0, |l| l.in_contact())),
+            cutoff: field(&|i| i.adhesion.map_or(0.0, |l| l.cutoff)),
+            stiffness: field(&|i| i.contact.stiffness),
+            damping: field(&|i| i.contact.damping),
+            adhesion_in_contact: field(&|i| i.adhesion.map_or(0.0, |l| l.in_contact())),
         };
-        self.laws = interactions.iter().map(|(_, i)| i.adhesion).collect();
+        self.laws = interactions.iter().map(|i| i.adhesion).collect();
+        self.adhesive = self.laws.iter().any(Option::is_some);
 
         let mut count = vec![0u32; n + 1];
         for (&a, &b) in self.first.iter().zip(&self.second) {
@@ -212,6 +211,16 @@ impl NeighbourList {
 
     pub fn len(&self) -> usize {
         self.first.len()
+    }
+
+    /// Whether any pair of the list has an adhesion law.
+    pub fn is_adhesive(&self) -> bool {
+        self.adhesive
+    }
+
+    /// The number of particles the list was built over.
+    pub fn particles(&self) -> usize {
+        self.first_start.len().saturating_sub(1)
     }
 
     /// Bytes held by the list.

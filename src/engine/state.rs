@@ -10,7 +10,7 @@ use glam::DVec3;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C, align(64))]
 pub struct Kinematics {
-    /// Centre [m], then 0.
+    /// Centre [m], then the radius [m].
     pub position: [f64; 4],
     /// The velocity the step will end with, predicted from the last force (v + f/m dt/2 after
     /// the first kick) [m/s], then 0; damping and drag use it (see `integrate`).
@@ -18,9 +18,10 @@ pub struct Kinematics {
 }
 
 impl Kinematics {
-    pub fn new(position: DVec3, predicted_velocity: DVec3) -> Self {
-        let pad = |v: DVec3| [v.x, v.y, v.z, 0.0];
-        Kinematics { position: pad(position), predicted_velocity: pad(predicted_velocity) }
+    pub fn new(position: DVec3, radius: f64, predicted_velocity: DVec3) -> Self {
+        let p = position;
+        let v = predicted_velocity;
+        Kinematics { position: [p.x, p.y, p.z, radius], predicted_velocity: [v.x, v.y, v.z, 0.0] }
     }
 
     /// Element by element: a whole record built on the stack and copied would be read back
@@ -72,7 +73,7 @@ impl State {
             s.id.push(id as u32);
             s.position.push(DVec3::from_array(p.position));
             s.velocity.push(DVec3::from_array(p.velocity));
-            s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), DVec3::from_array(p.velocity)));
+            s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), p.radius, DVec3::from_array(p.velocity)));
             s.force.push(DVec3::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);
