@@ -14,7 +14,7 @@ use super::domain::Domain;
 use super::neighbours::NeighbourList;
 use super::state::{Kinematics, State};
 use std::ops::Range;
-use glam::DVec3;
+use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 
 /// Pairs per task on the parallel path.
@@ -23,15 +23,15 @@ const BLOCK: usize = 2048;
 /// Fewer pairs than this are summed on one thread whatever the pool size.
 const PARALLEL_MIN_PAIRS: usize = 16_384;
 
-/// Calls `sink(k, f)` with the force `f` [N] of each pair `k` of `pairs` on its first
-/// particle, in pair order.
+/// Calls `sink(k, f)` with the force `f` [N] (then 0) of each pair `k` of `pairs` on its
+/// first particle, in pair order.
 #[inline(always)]
 fn for_each_pair_force(
     kin: &[Kinematics],
     list: &NeighbourList,
     domain: &Domain,
     pairs: Range<usize>,
-    mut sink: impl FnMut(usize, DVec3),
+    mut sink: impl FnMut(usize, DVec4),
 ) {
     let mut scalar_from = pairs.start;
     #[cfg(target_arch = "x86_64")]
@@ -50,7 +50,7 @@ fn for_each_pair_force(
         }
     }
     for k in scalar_from..pairs.end {
-        sink(k, pair_force(kin, list, domain, k));
+        sink(k, pair_force(kin, list, domain, k).extend(0.0));
     }
 }
 
@@ -89,7 +89,7 @@ fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Domain, Kinematics, NeighbourList, adhesion_out_of_contact};
-    use glam::DVec3;
+    use glam::DVec4;
     use std::arch::x86_64::*;
     use std::ops::Range;
 
@@ -107,7 +107,7 @@ mod avx2 {
         list: &NeighbourList,
         domain: &Domain,
         pairs: Range<usize>,
-        sink: &mut impl FnMut(usize, DVec3),
+        sink: &mut impl FnMut(usize, DVec4),
     ) {
         debug_assert_eq!(pairs.len() % LANES, 0);
         let kin = kin.as_ptr();
@@ -166,9 +166,9 @@ mod avx2 {
                 }
             }
             let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, sign), inv_r);
-            let [fx, fy, fz] = [dx, dy, dz].map(|c| store(_mm256_mul_pd(c, scale)));
-            for l in 0..LANES {
-                sink(k + l, DVec3::new(fx[l], fy[l], fz[l]));
+            let columns = [_mm256_mul_pd(dx, scale), _mm256_mul_pd(dy, scale), _mm256_mul_pd(dz, scale), zero];
+            for (l, f) in transpose(columns).into_iter().enumerate() {
+                sink(k + l, DVec4::from_array(store(f)));
             }
         }
     }
@@ -219,7 +219,7 @@ mod avx2 {
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
 /// `integrate::kick_drift`), using `pair_slots` as scratch.
-pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec3>) {
+pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec4>) {
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
         let (kin, force) = (&state.kinematics, &mut state.force);
@@ -229,7 +229,7 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
         });
         return;
     }
-    pair_slots.resize(list.len(), DVec3::ZERO);
+    pair_slots.resize(list.len(), DVec4::ZERO);
     {
         let kin = &state.kinematics;
         pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
@@ -237,7 +237,7 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
             for_each_pair_force(kin, list, domain, k0..k0 + block.len(), |k, f| block[k - k0] = f);
         });
     }
-    let slots: &[DVec3] = pair_slots;
+    let slots: &[DVec4] = pair_slots;
     state.force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
         let mut total = *f;
         for &e in &list.incident[list.start[i] as usize..list.start[i + 1] as usize] {

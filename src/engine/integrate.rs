@@ -48,12 +48,12 @@ pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec
             let (wk, wg) = (&wall_stiffness[range.clone()], &wall_damping[range.clone()]);
             let mut moved = (0.0, 0.0);
             for i in 0..x.len() {
-                let half_kick = f[i] * (0.5 * dt * im[i]);
+                let half_kick = f[i].truncate() * (0.5 * dt * im[i]);
                 v[i] += half_kick;
                 let vp = v[i] + half_kick;
                 x[i] = domain.wrap(x[i] + v[i] * dt);
                 kin[i].set(x[i], vp);
-                f[i] = own_force(domain, x[i], vp, body[i], drag[i], r[i], wk[i], wg[i]);
+                f[i] = own_force(domain, x[i], vp, body[i], drag[i], r[i], wk[i], wg[i]).extend(0.0);
                 let d2 = if has_reference { x[i].distance_squared(reference[range.start + i]) } else { f64::INFINITY };
                 // A branch that is almost never taken, instead of a chain of maxima from one
                 // particle to the next.
@@ -162,7 +162,8 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
             state.radius[i],
             state.wall_stiffness[i],
             state.wall_damping[i],
-        );
+        )
+        .extend(0.0);
     }
 }
 
@@ -172,7 +173,7 @@ pub fn kick(state: &mut State, dt: f64) {
     velocity.par_chunks_mut(CHUNK).zip(force.par_chunks(CHUNK).zip(inv_mass.par_chunks(CHUNK))).for_each(
         |(v, (f, im))| {
             for ((v, f), im) in v.iter_mut().zip(f).zip(im) {
-                *v += *f * (0.5 * dt * im);
+                *v += f.truncate() * (0.5 * dt * im);
             }
         },
     );

@@ -13,7 +13,7 @@ use crate::model::Model;
 use crate::scene::Scene;
 use crate::scene::insertion::Seeded;
 use domain::Domain;
-use glam::DVec3;
+use glam::{DVec3, DVec4};
 use neighbours::NeighbourList;
 use state::State;
 use std::time::Instant;
@@ -31,7 +31,7 @@ pub struct Simulation {
     pub domain: Domain,
     pub state: State,
     pub neighbours: NeighbourList,
-    pair_slots: Vec<DVec3>,
+    pair_slots: Vec<DVec4>,
     pub step: u64,
     /// Simulated time [s]; step * dt, kept as a product so that it does not drift.
     pub time: f64,
@@ -88,7 +88,7 @@ impl Simulation {
             let id = st.id[i] as usize;
             st.position[i] = DVec3::from_array(frame.position[id]);
             st.velocity[i] = DVec3::from_array(frame.velocity[id]);
-            st.force[i] = DVec3::from_array(frame.force[id]);
+            st.force[i] = DVec3::from_array(frame.force[id]).extend(0.0);
             st.kinematics[i] = state::Kinematics::new(st.position[i], st.radius[i], st.velocity[i]);
         }
         sim.step = frame.step;
@@ -127,7 +127,7 @@ impl Simulation {
 
     /// Bytes the engine holds for its particles and neighbour list.
     pub fn memory_bytes(&self) -> usize {
-        self.state.bytes() + self.neighbours.bytes() + self.pair_slots.capacity() * std::mem::size_of::<DVec3>()
+        self.state.bytes() + self.neighbours.bytes() + self.pair_slots.capacity() * std::mem::size_of::<DVec4>()
     }
 
     pub fn particles(&self) -> Particles {
@@ -183,7 +183,7 @@ impl Simulation {
             let id = self.state.id[i] as usize;
             f.position[id] = self.state.position[i].to_array();
             f.velocity[id] = self.state.velocity[i].to_array();
-            f.force[id] = self.state.force[i].to_array();
+            f.force[id] = self.state.force[i].truncate().to_array();
         }
         f
     }

@@ -25,12 +25,58 @@ pub struct PairParams {
     pub adhesion_in_contact: Vec<f64>,
 }
 
+/// One pair's entries of [`PairParams`].
+#[derive(Debug, Clone, Copy)]
+struct PairValues {
+    cutoff: f64,
+    stiffness: f64,
+    damping: f64,
+    adhesion_in_contact: f64,
+}
+
 impl PairParams {
+    fn values(&self, k: usize) -> PairValues {
+        PairValues {
+            cutoff: self.cutoff[k],
+            stiffness: self.stiffness[k],
+            damping: self.damping[k],
+            adhesion_in_contact: self.adhesion_in_contact[k],
+        }
+    }
+
+    fn push(&mut self, v: PairValues) {
+        self.cutoff.push(v.cutoff);
+        self.stiffness.push(v.stiffness);
+        self.damping.push(v.damping);
+        self.adhesion_in_contact.push(v.adhesion_in_contact);
+    }
+
     fn bytes(&self) -> usize {
         8 * (self.cutoff.capacity()
             + self.stiffness.capacity()
             + self.damping.capacity()
             + self.adhesion_in_contact.capacity())
+    }
+}
+
+/// The list before a rebuild, in the memory order before the particles were sorted anew.
+struct Previous<'a> {
+    first_start: Vec<u32>,
+    second: Vec<u32>,
+    params: PairParams,
+    laws: Vec<Option<Adhesion>>,
+    /// New index -> previous index.
+    order: &'a [u32],
+}
+
+impl Previous<'_> {
+    /// The previous index of the pair of particles now at `a` and `b`, if it was listed.
+    fn index_of(&self, a: u32, b: u32) -> Option<usize> {
+        let (a, b) = (self.order[a as usize], self.order[b as usize]);
+        let (first, second) = (a.min(b) as usize, a.max(b));
+        let range = self.first_start.get(first..first + 2)?;
+        let start = range[0] as usize;
+        self.second[start..range[1] as usize].iter().position(|&s| s == second).map(|j| start + j)
     }
 }
 
@@ -100,6 +146,13 @@ impl NeighbourList {
         let keys: Vec<(usize, u32)> = (0..n).map(|i| (linear(cell_of(state.position[i])), state.id[i])).collect();
         order.sort_unstable_by_key(|&i| keys[i as usize]);
         state.permute(&order);
+        let previous = Previous {
+            first_start: std::mem::take(&mut self.first_start),
+            second: std::mem::take(&mut self.second),
+            params: std::mem::take(&mut self.params),
+            laws: std::mem::take(&mut self.laws),
+            order: &order,
+        };
 
         let cells = (dims[0] * dims[1] * dims[2]) as usize;
         let mut cell_start = vec![0u32; cells + 1];
@@ -164,28 +217,42 @@ impl NeighbourList {
             }
         }
         self.first_start.push(self.first.len() as u32);
-        let interactions: Vec<_> = self
+        // A pair's parameters depend only on the pair, and cost several evaluations of the
+        // adhesion law (its shift and its force held in contact): pairs already in the list
+        // keep theirs.
+        let pairs: Vec<(PairValues, Option<Adhesion>)> = self
             .first
             .par_iter()
             .zip(&self.second)
             .with_min_len(1024)
             .map(|(&a, &b)| {
+                if let Some(k) = previous.index_of(a, b) {
+                    return (previous.params.values(k), previous.laws[k]);
+                }
+                // In id order, so that the parameters do not depend on which of the two the
+                // memory order put first when the pair entered the list: a run resumed from a
+                // frame (a fresh list) then repeats the original bit for bit.
+                let (a, b) = if st.id[a as usize] < st.id[b as usize] { (a, b) } else { (b, a) };
                 let (a, b) = (a as usize, b as usize);
                 let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
                 let inter = model
                     .contact(ma, mb, st.radius[a], st.radius[b])
                     .expect("every pair of the scene was given a stiffness when the model was built");
-                inter
+                let values = PairValues {
+                    cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
+                    stiffness: inter.contact.stiffness,
+                    damping: inter.contact.damping,
+                    adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
+                };
+                (values, inter.adhesion)
             })
             .collect();
-        let field = |f: &dyn Fn(&crate::model::Interaction) -> f64| interactions.iter().map(f).collect();
-        self.params = PairParams {
-            cutoff: field(&|i| i.adhesion.map_or(0.0, |l| l.cutoff)),
-            stiffness: field(&|i| i.contact.stiffness),
-            damping: field(&|i| i.contact.damping),
-            adhesion_in_contact: field(&|i| i.adhesion.map_or(0.0, |l| l.in_contact())),
-        };
-        self.laws = interactions.iter().map(|i| i.adhesion).collect();
+        self.params = PairParams::default();
+        self.laws = Vec::with_capacity(pairs.len());
+        for (values, law) in pairs {
+            self.params.push(values);
+            self.laws.push(law);
+        }
         self.adhesive = self.laws.iter().any(Option::is_some);
 
         let mut count = vec![0u32; n + 1];

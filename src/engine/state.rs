@@ -2,7 +2,7 @@
 
 use crate::model::Model;
 use crate::scene::insertion::Seeded;
-use glam::DVec3;
+use glam::{DVec3, DVec4};
 
 /// A particle's position and predicted velocity, each padded to four lanes, so that the pair
 /// kernel loads each with one aligned vector load and the pair's two particles cost two cache
@@ -48,8 +48,9 @@ pub struct State {
     pub velocity: Vec<DVec3>,
     /// What the pair forces read of each particle, in one cache line.
     pub kinematics: Vec<Kinematics>,
-    /// Total force of the last evaluation [N].
-    pub force: Vec<DVec3>,
+    /// Total force of the last evaluation [N], then 0: padded so that the pair kernel adds a
+    /// pair's force to a particle with one vector addition.
+    pub force: Vec<DVec4>,
     /// Radius [m].
     pub radius: Vec<f64>,
     pub material: Vec<u16>,
@@ -74,7 +75,7 @@ impl State {
             s.position.push(DVec3::from_array(p.position));
             s.velocity.push(DVec3::from_array(p.velocity));
             s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), p.radius, DVec3::from_array(p.velocity)));
-            s.force.push(DVec3::ZERO);
+            s.force.push(DVec4::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);
             s.inv_mass.push(1.0 / model.inertial_mass(p.material, p.radius));
