@@ -160,7 +160,14 @@ pub fn run(
             end = End::Interrupted;
             break;
         }
-        sim.advance();
+        // Up to the next step anything looks at the state: the stop flag, a frame, a check.
+        let mut next = end_step.min(sim.step + CHECK_EVERY - sim.step % CHECK_EVERY);
+        for (present, every) in [(!archive.is_empty(), cadence.frame_every), (!live.is_empty(), cadence.live_every)] {
+            if present {
+                next = next.min(sim.step + every - sim.step % every);
+            }
+        }
+        sim.advance_by(next - sim.step);
         // Frames cost an analysis each: make them only for observers that are there.
         let archive_now = !archive.is_empty() && sim.step % cadence.frame_every == 0;
         let live_now = !live.is_empty() && sim.step % cadence.live_every == 0;

@@ -16,10 +16,11 @@ const CHUNK: usize = 4096;
 
 /// First half kick and drift (v += f/m dt/2, x += v dt), the predicted end-of-step velocity,
 /// and, in the same pass, the forces that need no neighbour (body, drag, walls) into `force`,
-/// where the pair forces are then added. Returns the two largest squared displacements [m^2]
-/// from `reference`, the positions of the last neighbour-list build, largest first (infinite
-/// when there is no such build).
-pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3]) -> (f64, f64) {
+/// where the pair forces are then added. With `close_previous`, the previous step's closing
+/// half kick ([`kick`]) comes first, from the same force. Returns the two largest squared
+/// displacements [m^2] from `reference`, the positions of the last neighbour-list build,
+/// largest first (infinite when there is no such build).
+pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3], close_previous: bool) -> (f64, f64) {
     let n = state.len();
     let State {
         position,
@@ -49,6 +50,9 @@ pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec
             let mut moved = (0.0, 0.0);
             for i in 0..x.len() {
                 let half_kick = f[i].truncate() * (0.5 * dt * im[i]);
+                if close_previous {
+                    v[i] += half_kick;
+                }
                 v[i] += half_kick;
                 let vp = v[i] + half_kick;
                 x[i] = domain.wrap(x[i] + v[i] * dt);

@@ -105,23 +105,35 @@ impl Simulation {
 
     /// Advances one time step.
     pub fn advance(&mut self) {
+        self.advance_by(1);
+    }
+
+    /// Advances `n` time steps, bit for bit as `n` calls of [`Simulation::advance`] would. The
+    /// closing half kick of each step but the last is done in the pass that opens the next
+    /// one: the same force and the same additions, one pass over the particles fewer.
+    pub fn advance_by(&mut self, n: u64) {
         let dt = self.model.dt;
-        let t0 = Instant::now();
-        let moved = integrate::kick_drift(&mut self.state, &self.domain, dt, self.neighbours.reference());
-        let t1 = Instant::now();
-        if self.neighbours.is_stale(moved) {
-            self.refresh();
+        for s in 0..n {
+            let t0 = Instant::now();
+            let moved = integrate::kick_drift(&mut self.state, &self.domain, dt, self.neighbours.reference(), s > 0);
+            let t1 = Instant::now();
+            if self.neighbours.is_stale(moved) {
+                self.refresh();
+            }
+            let t2 = Instant::now();
+            forces::add_pair_forces(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
+            let t3 = Instant::now();
+            let st = &mut self.stage_times;
+            st.integration += (t1 - t0).as_secs_f64();
+            st.neighbours += (t2 - t1).as_secs_f64();
+            st.forces += (t3 - t2).as_secs_f64();
+            self.step += 1;
         }
-        let t2 = Instant::now();
-        forces::add_pair_forces(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
-        let t3 = Instant::now();
-        integrate::kick(&mut self.state, dt);
-        let t4 = Instant::now();
-        let st = &mut self.stage_times;
-        st.integration += (t1 - t0).as_secs_f64() + (t4 - t3).as_secs_f64();
-        st.neighbours += (t2 - t1).as_secs_f64();
-        st.forces += (t3 - t2).as_secs_f64();
-        self.step += 1;
+        if n > 0 {
+            let t3 = Instant::now();
+            integrate::kick(&mut self.state, dt);
+            self.stage_times.integration += t3.elapsed().as_secs_f64();
+        }
         self.time = self.step as f64 * dt;
     }
 

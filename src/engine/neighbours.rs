@@ -59,6 +59,9 @@ impl PairParams {
     }
 }
 
+/// Cells per largest reach (twice the largest radius, the largest cutoff and the skin).
+const CELLS_PER_REACH: usize = 1;
+
 /// The list before a rebuild, in the memory order before the particles were sorted anew.
 struct Previous<'a> {
     first_start: Vec<u32>,
@@ -125,14 +128,17 @@ impl NeighbourList {
     pub fn rebuild(&mut self, state: &mut State, model: &Model, domain: &Domain) {
         let n = state.len();
         let r_max = state.radius.iter().copied().fold(0.0, f64::max);
-        let reach = 2.0 * r_max + model.max_cutoff() + self.skin;
+        // Cells a third of the largest reach: a fine particle, whose reach is much shorter,
+        // then searches a few small cells instead of 27 large ones full of other fines.
+        let reach_beyond = |r: f64| r + r_max + model.max_cutoff() + self.skin;
+        let cell = reach_beyond(r_max) / CELLS_PER_REACH as f64;
         let z_top = state.position.iter().map(|p| p.z).fold(0.0, f64::max);
         let dims = [
-            ((domain.size.x / reach).floor() as i64).max(1),
-            ((domain.size.y / reach).floor() as i64).max(1),
-            ((z_top / reach).floor() as i64 + 1).max(1),
+            ((domain.size.x / cell).floor() as i64).max(1),
+            ((domain.size.y / cell).floor() as i64).max(1),
+            ((z_top / cell).floor() as i64 + 1).max(1),
         ];
-        let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, reach);
+        let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, cell);
         let cell_of = |p: DVec3| -> [i64; 3] {
             let c = p / cell_size;
             [
@@ -170,14 +176,17 @@ impl NeighbourList {
             .map(|a| {
                 let pa = st.position[a];
                 let c = cell_of(pa);
+                let own = linear(c);
+                let reach = reach_beyond(st.radius[a]);
+                let [sx, sy, sz] = [cell_size.x, cell_size.y, cell_size.z].map(|size| (reach / size).ceil() as i64);
                 let mut found = Vec::new();
-                for dz in -1..=1 {
+                for dz in -sz..=sz {
                     let z = c[2] + dz;
                     if z < 0 || z >= dims[2] {
                         continue;
                     }
-                    for dy in -1..=1 {
-                        for dx in -1..=1 {
+                    for dy in -sy..=sy {
+                        for dx in -sx..=sx {
                             let (mut x, mut y) = (c[0] + dx, c[1] + dy);
                             if domain.periodic_sides {
                                 x = x.rem_euclid(dims[0]);
@@ -185,11 +194,14 @@ impl NeighbourList {
                             } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
                                 continue;
                             }
+                            // Memory follows the cells: a cell before a's holds only particles
+                            // before a, a cell after it only particles after a.
                             let cell = linear([x, y, z]);
-                            for b in cell_start[cell] as usize..cell_start[cell + 1] as usize {
-                                if b <= a {
-                                    continue;
-                                }
+                            if cell < own {
+                                continue;
+                            }
+                            let from = if cell == own { a + 1 } else { cell_start[cell] as usize };
+                            for b in from..cell_start[cell + 1] as usize {
                                 let cutoff = model.cutoff(st.material[a] as usize, st.material[b] as usize);
                                 // gap < cutoff + skin, compared squared: no root per candidate.
                                 let reach = st.radius[a] + st.radius[b] + cutoff + skin;
