@@ -59,9 +59,6 @@ impl PairParams {
     }
 }
 
-/// Cells per largest reach (twice the largest radius, the largest cutoff and the skin).
-const CELLS_PER_REACH: usize = 1;
-
 /// The list before a rebuild, in the memory order before the particles were sorted anew.
 struct Previous<'a> {
     first_start: Vec<u32>,
@@ -128,10 +125,7 @@ impl NeighbourList {
     pub fn rebuild(&mut self, state: &mut State, model: &Model, domain: &Domain) {
         let n = state.len();
         let r_max = state.radius.iter().copied().fold(0.0, f64::max);
-        // Cells a third of the largest reach: a fine particle, whose reach is much shorter,
-        // then searches a few small cells instead of 27 large ones full of other fines.
-        let reach_beyond = |r: f64| r + r_max + model.max_cutoff() + self.skin;
-        let cell = reach_beyond(r_max) / CELLS_PER_REACH as f64;
+        let cell = 2.0 * r_max + model.max_cutoff() + self.skin;
         let z_top = state.position.iter().map(|p| p.z).fold(0.0, f64::max);
         let dims = [
             ((domain.size.x / cell).floor() as i64).max(1),
@@ -177,16 +171,14 @@ impl NeighbourList {
                 let pa = st.position[a];
                 let c = cell_of(pa);
                 let own = linear(c);
-                let reach = reach_beyond(st.radius[a]);
-                let [sx, sy, sz] = [cell_size.x, cell_size.y, cell_size.z].map(|size| (reach / size).ceil() as i64);
                 let mut found = Vec::new();
-                for dz in -sz..=sz {
+                for dz in -1..=1 {
                     let z = c[2] + dz;
                     if z < 0 || z >= dims[2] {
                         continue;
                     }
-                    for dy in -sy..=sy {
-                        for dx in -sx..=sx {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
                             let (mut x, mut y) = (c[0] + dx, c[1] + dy);
                             if domain.periodic_sides {
                                 x = x.rem_euclid(dims[0]);
