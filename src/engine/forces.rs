@@ -13,9 +13,9 @@
 use super::domain::Domain;
 use super::neighbours::NeighbourList;
 use super::state::{Kinematics, State};
-use std::ops::Range;
 use glam::{DVec3, DVec4};
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Pairs per task on the parallel path.
 const BLOCK: usize = 2048;
@@ -42,10 +42,11 @@ fn for_each_pair_force(
         // built over these particles; checked once here).
         assert!(list.len() >= pairs.end && kin.len() >= list.particles());
         unsafe {
-            if list.is_adhesive() {
-                avx2::pair_forces::<true>(kin, list, domain, batches, &mut sink)
-            } else {
-                avx2::pair_forces::<false>(kin, list, domain, batches, &mut sink)
+            match (list.is_adhesive(), list.has_uniform_contact()) {
+                (true, true) => avx2::pair_forces::<true, true>(kin, list, domain, batches, &mut sink),
+                (true, false) => avx2::pair_forces::<true, false>(kin, list, domain, batches, &mut sink),
+                (false, true) => avx2::pair_forces::<false, true>(kin, list, domain, batches, &mut sink),
+                (false, false) => avx2::pair_forces::<false, false>(kin, list, domain, batches, &mut sink),
             }
         }
     }
@@ -97,12 +98,13 @@ mod avx2 {
 
     /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
     /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
-    /// adhesion, and its adhesion fields are not read.
+    /// adhesion, and its adhesion fields are not read; with `UNIFORM` every pair has the
+    /// stiffness and damping of pair 0, which are read once.
     ///
     /// # Safety
     /// The CPU must have AVX2, and every pair in range must index `kin`.
     #[target_feature(enable = "avx2")]
-    pub unsafe fn pair_forces<const ADHESIVE: bool>(
+    pub unsafe fn pair_forces<const ADHESIVE: bool, const UNIFORM: bool>(
         kin: &[Kinematics],
         list: &NeighbourList,
         domain: &Domain,
@@ -116,6 +118,10 @@ mod avx2 {
         let (half_x, half_y) = (_mm256_set1_pd(0.5 * domain.size.x), _mm256_set1_pd(0.5 * domain.size.y));
         let zero = _mm256_setzero_pd();
         let sign = _mm256_set1_pd(-0.0);
+        let (uniform_stiffness, uniform_damping) = match (p.stiffness.first(), p.damping.first()) {
+            (Some(&k), Some(&g)) if UNIFORM => (_mm256_set1_pd(k), _mm256_set1_pd(g)),
+            _ => (zero, zero),
+        };
         // The fourth lane of a position is the radius: flipping its sign in the first
         // particle makes the difference of the records carry the sum of the radii.
         let radius_sign = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
@@ -145,11 +151,15 @@ mod avx2 {
             let inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
             let dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, dx), _mm256_mul_pd(uy, dy)), _mm256_mul_pd(uz, dz));
             let approach = _mm256_mul_pd(dot, inv_r);
-            let spring_dashpot = _mm256_add_pd(
-                _mm256_mul_pd(load(&p.stiffness[k..]), _mm256_xor_pd(gap, sign)),
-                _mm256_mul_pd(load(&p.damping[k..]), approach),
-            );
-            let contact = _mm256_sub_pd(spring_dashpot, if ADHESIVE { load(&p.adhesion_in_contact[k..]) } else { zero });
+            let (stiffness, damping) = if UNIFORM {
+                (uniform_stiffness, uniform_damping)
+            } else {
+                (load(&p.stiffness[k..]), load(&p.damping[k..]))
+            };
+            let spring_dashpot =
+                _mm256_add_pd(_mm256_mul_pd(stiffness, _mm256_xor_pd(gap, sign)), _mm256_mul_pd(damping, approach));
+            let contact =
+                _mm256_sub_pd(spring_dashpot, if ADHESIVE { load(&p.adhesion_in_contact[k..]) } else { zero });
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
             let mut repulsion = _mm256_and_pd(touching, contact);
             if ADHESIVE {
@@ -246,4 +256,45 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
         }
         *f = total;
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Simulation;
+
+    /// The vector kernel against the scalar pair force, bit for bit, on the adhesive bench bed
+    /// after some settling (pairs in contact, within the cutoff and beyond it), and again with
+    /// the bed shifted by half a box across periodic sides (the minimum image).
+    #[test]
+    fn the_vector_kernel_gives_the_bits_of_the_scalar_pair_force() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
+        let scene = crate::scene::Scene::load(path).unwrap();
+        let model = crate::model::Model::new(&scene).unwrap();
+        let particles = crate::scene::insertion::insert(&scene).unwrap();
+        let mut sim = Simulation::new(&scene, model, &particles).unwrap();
+        sim.advance_by(200);
+        let list = &sim.neighbours;
+        let mut shifted = sim.state.kinematics.clone();
+        for k in &mut shifted {
+            k.position[0] = (k.position[0] + 0.5 * sim.domain.size.x) % sim.domain.size.x;
+        }
+        let periodic = Domain { periodic_sides: true, ..sim.domain };
+        let (mut touching, mut adhesive) = (0, 0);
+        for (kin, domain) in [(&sim.state.kinematics, &sim.domain), (&shifted, &periodic)] {
+            let mut vector = vec![DVec4::ZERO; list.len()];
+            for_each_pair_force(kin, list, domain, 0..list.len(), |k, f| vector[k] = f);
+            for (k, v) in vector.iter().enumerate() {
+                let scalar = pair_force(kin, list, domain, k).extend(0.0);
+                assert_eq!(v.to_array().map(f64::to_bits), scalar.to_array().map(f64::to_bits), "pair {k}");
+                let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
+                let lane = |p: &[f64; 4]| DVec3::new(p[0], p[1], p[2]);
+                let gap =
+                    domain.separation(lane(&a.position), lane(&b.position)).length() - a.position[3] - b.position[3];
+                touching += (gap < 0.0) as usize;
+                adhesive += (gap >= 0.0 && gap < list.params.cutoff[k]) as usize;
+            }
+        }
+        assert!(touching > 1000 && adhesive > 100, "{touching} pairs touching, {adhesive} within the cutoff");
+    }
 }

@@ -20,7 +20,13 @@ const CHUNK: usize = 4096;
 /// half kick ([`kick`]) comes first, from the same force. Returns the two largest squared
 /// displacements [m^2] from `reference`, the positions of the last neighbour-list build,
 /// largest first (infinite when there is no such build).
-pub fn kick_drift(state: &mut State, domain: &Domain, dt: f64, reference: &[DVec3], close_previous: bool) -> (f64, f64) {
+pub fn kick_drift(
+    state: &mut State,
+    domain: &Domain,
+    dt: f64,
+    reference: &[DVec3],
+    close_previous: bool,
+) -> (f64, f64) {
     let n = state.len();
     let State {
         position,

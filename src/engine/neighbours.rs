@@ -99,6 +99,8 @@ pub struct NeighbourList {
     pub builds: u64,
     /// Whether any pair has an adhesion law.
     adhesive: bool,
+    /// Whether every pair has the same stiffness and damping (a constant contact law).
+    uniform_contact: bool,
 }
 
 impl NeighbourList {
@@ -258,6 +260,8 @@ impl NeighbourList {
             self.laws.push(law);
         }
         self.adhesive = self.laws.iter().any(Option::is_some);
+        let same = |v: &[f64]| v.iter().all(|x| x.to_bits() == v[0].to_bits());
+        self.uniform_contact = same(&self.params.stiffness) && same(&self.params.damping);
 
         let mut count = vec![0u32; n + 1];
         for (&a, &b) in self.first.iter().zip(&self.second) {
@@ -287,6 +291,12 @@ impl NeighbourList {
     /// Whether any pair of the list has an adhesion law.
     pub fn is_adhesive(&self) -> bool {
         self.adhesive
+    }
+
+    /// Whether every pair of the list has the same stiffness and damping, those of pair 0:
+    /// the force loop then reads them once instead of per pair.
+    pub fn has_uniform_contact(&self) -> bool {
+        self.uniform_contact
     }
 
     /// The number of particles the list was built over.
