@@ -3,13 +3,17 @@
 # (../shared/bench), one thread or process each and then two, checks that they end in the
 # same state, and prints both throughputs and their ratio.
 #
-#   bash bench/compare-lammps.sh [steps]        (default 5000, as in.bench)
+#   bash bench/compare-lammps.sh [steps] [repeats]    (defaults 5000, as in.bench, and 3)
+#
+# Each measurement is repeated, the codes taking turns, and the median is reported with the
+# range: on a shared VM a single run can be off by a factor of two either way.
 #
 # Needs: lmp (apt-get install lammps), mpirun for the two-process LAMMPS run, and a release
 # build of cemdem (cargo build --release).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-5000}
+repeats=${2:-3}
 shared=../shared/bench
 cemdem=./target/release/cemdem
 [ -x "$cemdem" ] || cargo build --release
@@ -46,11 +50,18 @@ cemdem_run() { # threads -> "particle_steps_per_s kinetic_energy_j"
 
 read -r l_exact1 ke_exact <<<"$(lammps exact 1)"
 cp "$work/final.dump" "$work/lammps-exact.dump"
-read -r l_single1 _ <<<"$(lammps single 1)"
-read -r l_exact2 _ <<<"$(lammps exact 2)"
-read -r l_single2 _ <<<"$(lammps single 2)"
 read -r c1 ke_c1 <<<"$(cemdem_run 1)"
+cp "$work/cemdem-1.csv" "$work/cemdem-1-first.csv"
 read -r c2 ke_c2 <<<"$(cemdem_run 2)"
+runs=(); for ((r = 0; r < repeats; r++)); do
+  read -r l_single1 _ <<<"$(lammps single 1)"
+  [ "$r" -gt 0 ] && read -r l_exact1 _ <<<"$(lammps exact 1)"
+  [ "$r" -gt 0 ] && read -r c1 _ <<<"$(cemdem_run 1)"
+  read -r l_single2 _ <<<"$(lammps single 2)"
+  read -r l_exact2 _ <<<"$(lammps exact 2)"
+  [ "$r" -gt 0 ] && read -r c2 _ <<<"$(cemdem_run 2)"
+  runs+=("$l_exact1 $l_exact2 $l_single1 $l_single2 $c1 $c2")
+done
 
 python3 - "$work" "$ke_exact" "$ke_c1" "$ke_c2" <<'PY'
 import sys
@@ -63,7 +74,7 @@ def cemdem_positions(path):
     rows = open(path).read().splitlines()[1:]
     return {int(r.split(",")[0]) + 1: [float(x) for x in r.split(",")[1:4]] for r in rows}
 lp = lammps_positions(f"{work}/lammps-exact.dump")
-cp = cemdem_positions(f"{work}/cemdem-1.csv")
+cp = cemdem_positions(f"{work}/cemdem-1-first.csv")
 cp2 = cemdem_positions(f"{work}/cemdem-2.csv")
 dev = max(max(abs(a - b) for a, b in zip(lp[i], cp[i])) for i in lp)
 print(f"same final state: kinetic energy LAMMPS {ke_l:.6e} J, cemdem {ke1:.6e} J (relative difference {abs(ke1 - ke_l) / ke_l:.2e})")
@@ -72,8 +83,18 @@ print(f"                  cemdem 1 vs 2 threads identical: {cp == cp2 and ke1 ==
 ok = abs(ke1 - ke_l) / ke_l < 1e-3 and dev < 1e-3 * 0.75e-6
 print("state check:", "PASS" if ok else "FAIL", "(tolerance: kinetic energy to 1e-3, positions to 1e-3 of the smallest radius)")
 PY
-printf '\n%-34s %16s %16s\n' "particle-steps/s" "1 thread/proc" "2 threads/procs"
-printf '%-34s %16.4e %16.4e\n' "LAMMPS drag exact" "$l_exact1" "$l_exact2"
-printf '%-34s %16.4e %16.4e\n' "LAMMPS drag single (fastest)" "$l_single1" "$l_single2"
-printf '%-34s %16.4e %16.4e\n' "cemdem (exact drag, recording on)" "$c1" "$c2"
-python3 -c "print(f'ratio cemdem / LAMMPS single: {$c1/$l_single1:.2f} (1), {$c2/$l_single2:.2f} (2); cemdem / LAMMPS exact: {$c1/$l_exact1:.2f} (1), {$c2/$l_exact2:.2f} (2)')"
+printf '%s\n' "${runs[@]}" | python3 -c '
+import statistics, sys
+rows = [list(map(float, l.split())) for l in sys.stdin if l.strip()]
+cols = list(zip(*rows))
+med = [statistics.median(c) for c in cols]
+def cell(i):
+    return f"{med[i]:.3e} ({min(cols[i]):.2e}-{max(cols[i]):.2e})"
+print(f"\nparticle-steps/s, median of {len(rows)} turns (range)   1 thread/proc               2 threads/procs")
+for name, i in [("LAMMPS drag exact", 0), ("LAMMPS drag single (fastest)", 2), ("cemdem (exact drag, recording on)", 4)]:
+    print(f"{name:<40} {cell(i):>28} {cell(i + 1):>28}")
+print(f"ratio of medians cemdem / LAMMPS single: {med[4] / med[2]:.2f} (1), {med[5] / med[3]:.2f} (2); "
+      f"cemdem / LAMMPS exact: {med[4] / med[0]:.2f} (1), {med[5] / med[1]:.2f} (2)")
+pairs = sorted(c / l for c, l in zip(cols[4], cols[2]))
+print(f"ratio cemdem / LAMMPS single per turn (1 thread): " + ", ".join(f"{p:.2f}" for p in pairs))
+'

@@ -329,6 +329,12 @@ impl Model {
         self.cutoffs[mi * self.materials.len() + mj]
     }
 
+    /// The cutoffs of material `mi` with every material [m], by material index.
+    pub fn cutoffs_of(&self, mi: usize) -> &[f64] {
+        let n = self.materials.len();
+        &self.cutoffs[mi * n..(mi + 1) * n]
+    }
+
     /// Largest cutoff of any pair [m].
     pub fn max_cutoff(&self) -> f64 {
         self.cutoffs.iter().copied().fold(0.0, f64::max)

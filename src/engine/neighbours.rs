@@ -135,13 +135,11 @@ impl NeighbourList {
             ((z_top / cell).floor() as i64 + 1).max(1),
         ];
         let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, cell);
+        // Truncation, not floor (a library call without SSE4.1): the two differ only below
+        // zero, which the clamp maps to the first cell either way.
         let cell_of = |p: DVec3| -> [i64; 3] {
             let c = p / cell_size;
-            [
-                (c.x.floor() as i64).clamp(0, dims[0] - 1),
-                (c.y.floor() as i64).clamp(0, dims[1] - 1),
-                (c.z.floor() as i64).clamp(0, dims[2] - 1),
-            ]
+            [(c.x as i64).clamp(0, dims[0] - 1), (c.y as i64).clamp(0, dims[1] - 1), (c.z as i64).clamp(0, dims[2] - 1)]
         };
         let linear = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
         let mut order: Vec<u32> = (0..n as u32).collect();
@@ -173,6 +171,8 @@ impl NeighbourList {
                 let pa = st.position[a];
                 let c = cell_of(pa);
                 let own = linear(c);
+                let ra = st.radius[a];
+                let cutoffs = model.cutoffs_of(st.material[a] as usize);
                 let mut found = Vec::new();
                 for dz in -1..=1 {
                     let z = c[2] + dz;
@@ -196,10 +196,13 @@ impl NeighbourList {
                             }
                             let from = if cell == own { a + 1 } else { cell_start[cell] as usize };
                             for b in from..cell_start[cell + 1] as usize {
-                                let cutoff = model.cutoff(st.material[a] as usize, st.material[b] as usize);
+                                // The kinematics record holds the position and the radius.
+                                let kb = &st.kinematics[b];
+                                let cutoff = cutoffs[st.material[b] as usize];
                                 // gap < cutoff + skin, compared squared: no root per candidate.
-                                let reach = st.radius[a] + st.radius[b] + cutoff + skin;
-                                if domain.separation(pa, st.position[b]).length_squared() < reach * reach {
+                                let reach = ra + kb.position[3] + cutoff + skin;
+                                let pb = DVec3::new(kb.position[0], kb.position[1], kb.position[2]);
+                                if domain.separation(pa, pb).length_squared() < reach * reach {
                                     found.push(b as u32);
                                 }
                             }

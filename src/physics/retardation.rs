@@ -19,13 +19,16 @@ pub fn retardation(h: f64) -> f64 {
     (M1 * x * x + M2 * x + M3) * (-M4 * x).exp() + M5 * (-M6 * x).exp()
 }
 
-/// df_R/dh at distance `h` [m], in 1/m.
-pub fn retardation_derivative(h: f64) -> f64 {
+/// f_R and df_R/dh [1/m] at distance `h` [m], from one pair of exponentials: the force needs
+/// both, and the exponentials are most of the law's cost. f_R is the same bits as
+/// [`retardation`].
+pub fn retardation_with_derivative(h: f64) -> (f64, f64) {
     let x = h / NM;
     let poly = M1 * x * x + M2 * x + M3;
     let dpoly = 2.0 * M1 * x + M2;
-    let per_nm = (dpoly - M4 * poly) * (-M4 * x).exp() - M5 * M6 * (-M6 * x).exp();
-    per_nm / NM
+    let (e4, e6) = ((-M4 * x).exp(), (-M6 * x).exp());
+    let per_nm = (dpoly - M4 * poly) * e4 - M5 * M6 * e6;
+    (poly * e4 + M5 * e6, per_nm / NM)
 }
 
 #[cfg(test)]
@@ -47,7 +50,9 @@ mod tests {
             let h = h_nm * 1e-9;
             let step = h * 1e-5;
             let numeric = (retardation(h + step) - retardation(h - step)) / (2.0 * step);
-            assert_relative_eq!(retardation_derivative(h), numeric, max_relative = 1e-6);
+            let (value, derivative) = retardation_with_derivative(h);
+            assert_eq!(value.to_bits(), retardation(h).to_bits());
+            assert_relative_eq!(derivative, numeric, max_relative = 1e-6);
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Retarded van der Waals attraction between two spheres (Eq 2, 5, 6, 10, 11).
 
 use super::GapLaw;
-use super::retardation::{retardation, retardation_derivative};
+use super::retardation::{retardation, retardation_with_derivative};
 
 /// Offset of the van der Waals distance from the surface gap, h_v = d + 0.1 nm [m] (Eq 10).
 pub const VDW_DISTANCE_OFFSET: f64 = 0.1e-9;
@@ -53,7 +53,8 @@ impl GapLaw for VanDerWaals {
     fn force(&self, gap: f64) -> f64 {
         let h = gap + VDW_DISTANCE_OFFSET;
         let (value, derivative) = self.geometric(h);
-        self.hamaker * (retardation(h) * derivative + value * retardation_derivative(h))
+        let (f_r, df_r) = retardation_with_derivative(h);
+        self.hamaker * (f_r * derivative + value * df_r)
     }
 }
 
