@@ -80,7 +80,7 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
         for _ in 0..(3.0 * tc / sim.model.dt) as u64 + 1000 {
             sim.advance();
             let (a, b) = (idx(&sim, 0), idx(&sim, 1));
-            let gap = sim.state.position[b].x - sim.state.position[a].x - r1 - r2;
+            let gap = sim.state.position(b).x - sim.state.position(a).x - r1 - r2;
             let touching = gap < 0.0;
             if touching && !was_touching {
                 start = Some(sim.time);
@@ -134,7 +134,7 @@ fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
         for _ in 0..10_000 {
             sim.advance();
             let (a, b) = (idx(&sim, 0), idx(&sim, 1));
-            let g = sim.state.position[b].x - sim.state.position[a].x - 2.0 * r;
+            let g = sim.state.position(b).x - sim.state.position(a).x - 2.0 * r;
             if g < 0.0 {
                 touched = true;
             } else if touched {

@@ -198,7 +198,7 @@ fn ten_to_one_pair_and_fast_impact_stay_bounded() {
     let (scene, mut sim) = simulation(&path);
     run_steps(&mut sim, 60000);
     let top =
-        (0..sim.state.len()).max_by(|&a, &b| sim.state.position[a].z.total_cmp(&sim.state.position[b].z)).unwrap();
+        (0..sim.state.len()).max_by(|&a, &b| sim.state.position(a).z.total_cmp(&sim.state.position(b).z)).unwrap();
     sim.state.velocity[top].z = -1e-2;
     run_steps(&mut sim, 20000);
     watchdog::check(&sim, &scene.spec.watchdog).unwrap();

@@ -28,43 +28,31 @@ pub fn kick_drift(
     close_previous: bool,
 ) -> (f64, f64) {
     let n = state.len();
-    let State {
-        position,
-        velocity,
-        kinematics,
-        force,
-        inv_mass,
-        body_force,
-        drag,
-        radius,
-        wall_stiffness,
-        wall_damping,
-        ..
-    } = state;
+    let State { velocity, kinematics, force, inv_mass, body_force, drag, radius, wall_stiffness, wall_damping, .. } =
+        state;
     let has_reference = reference.len() == n;
-    position
+    velocity
         .par_chunks_mut(CHUNK)
-        .zip(velocity.par_chunks_mut(CHUNK))
         .zip(kinematics.par_chunks_mut(CHUNK))
         .zip(force.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (((x, v), kin), f))| {
-            let range = c * CHUNK..c * CHUNK + x.len();
+        .map(|(c, ((v, kin), f))| {
+            let range = c * CHUNK..c * CHUNK + v.len();
             let (im, body, drag, r) =
                 (&inv_mass[range.clone()], &body_force[range.clone()], &drag[range.clone()], &radius[range.clone()]);
             let (wk, wg) = (&wall_stiffness[range.clone()], &wall_damping[range.clone()]);
             let mut moved = (0.0, 0.0);
-            for i in 0..x.len() {
+            for i in 0..v.len() {
                 let half_kick = f[i].truncate() * (0.5 * dt * im[i]);
                 if close_previous {
                     v[i] += half_kick;
                 }
                 v[i] += half_kick;
                 let vp = v[i] + half_kick;
-                x[i] = domain.wrap(x[i] + v[i] * dt);
-                kin[i].set(x[i], vp);
-                f[i] = own_force(domain, x[i], vp, body[i], drag[i], r[i], wk[i], wg[i]).extend(0.0);
-                let d2 = if has_reference { x[i].distance_squared(reference[range.start + i]) } else { f64::INFINITY };
+                let x = domain.wrap(kin[i].position() + v[i] * dt);
+                kin[i].set(x, vp);
+                f[i] = own_force(domain, x, vp, body[i], drag[i], r[i], wk[i], wg[i]).extend(0.0);
+                let d2 = if has_reference { x.distance_squared(reference[range.start + i]) } else { f64::INFINITY };
                 // A branch that is almost never taken, instead of a chain of maxima from one
                 // particle to the next.
                 if d2 > moved.1 {
@@ -165,7 +153,7 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
     for i in 0..state.len() {
         state.force[i] = own_force(
             domain,
-            state.position[i],
+            state.position(i),
             state.kinematics[i].predicted_velocity(),
             state.body_force[i],
             state.drag[i],

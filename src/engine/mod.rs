@@ -86,10 +86,10 @@ impl Simulation {
         let st = &mut sim.state;
         for i in 0..st.len() {
             let id = st.id[i] as usize;
-            st.position[i] = DVec3::from_array(frame.position[id]);
             st.velocity[i] = DVec3::from_array(frame.velocity[id]);
             st.force[i] = DVec3::from_array(frame.force[id]).extend(0.0);
-            st.kinematics[i] = state::Kinematics::new(st.position[i], st.radius[i], st.velocity[i]);
+            st.kinematics[i] =
+                state::Kinematics::new(DVec3::from_array(frame.position[id]), st.radius[i], st.velocity[i]);
         }
         sim.step = frame.step;
         sim.time = frame.time;
@@ -161,7 +161,7 @@ impl Simulation {
         for k in 0..list.len() {
             let (a, b) = (list.first[k] as usize, list.second[k] as usize);
             let p = &list.params;
-            let d = self.domain.separation(st.position[a], st.position[b]);
+            let d = self.domain.separation(st.position(a), st.position(b));
             let r = d.length();
             let gap = r - (st.radius[a] + st.radius[b]);
             if gap >= p.cutoff[k] && gap >= 0.0 {
@@ -193,7 +193,7 @@ impl Simulation {
         };
         for i in 0..n {
             let id = self.state.id[i] as usize;
-            f.position[id] = self.state.position[i].to_array();
+            f.position[id] = self.state.position(i).to_array();
             f.velocity[id] = self.state.velocity[i].to_array();
             f.force[id] = self.state.force[i].truncate().to_array();
         }

@@ -5,7 +5,7 @@
 //! damping and the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
 
 use super::domain::Domain;
-use super::state::State;
+use super::state::{Kinematics, State};
 use crate::model::Model;
 use crate::physics::adhesion::Adhesion;
 use glam::DVec3;
@@ -128,7 +128,7 @@ impl NeighbourList {
         let n = state.len();
         let r_max = state.radius.iter().copied().fold(0.0, f64::max);
         let cell = 2.0 * r_max + model.max_cutoff() + self.skin;
-        let z_top = state.position.iter().map(|p| p.z).fold(0.0, f64::max);
+        let z_top = state.kinematics.iter().map(|k| k.position[2]).fold(0.0, f64::max);
         let dims = [
             ((domain.size.x / cell).floor() as i64).max(1),
             ((domain.size.y / cell).floor() as i64).max(1),
@@ -143,7 +143,7 @@ impl NeighbourList {
         };
         let linear = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
         let mut order: Vec<u32> = (0..n as u32).collect();
-        let keys: Vec<(usize, u32)> = (0..n).map(|i| (linear(cell_of(state.position[i])), state.id[i])).collect();
+        let keys: Vec<(usize, u32)> = (0..n).map(|i| (linear(cell_of(state.position(i))), state.id[i])).collect();
         order.sort_unstable_by_key(|&i| keys[i as usize]);
         state.permute(&order);
         let previous = Previous {
@@ -156,8 +156,8 @@ impl NeighbourList {
 
         let cells = (dims[0] * dims[1] * dims[2]) as usize;
         let mut cell_start = vec![0u32; cells + 1];
-        for p in &state.position {
-            cell_start[linear(cell_of(*p)) + 1] += 1;
+        for k in &state.kinematics {
+            cell_start[linear(cell_of(k.position())) + 1] += 1;
         }
         for c in 0..cells {
             cell_start[c + 1] += cell_start[c];
@@ -168,7 +168,7 @@ impl NeighbourList {
             .into_par_iter()
             .with_min_len(256)
             .map(|a| {
-                let pa = st.position[a];
+                let pa = st.position(a);
                 let c = cell_of(pa);
                 let own = linear(c);
                 let ra = st.radius[a];
@@ -201,8 +201,7 @@ impl NeighbourList {
                                 let cutoff = cutoffs[st.material[b] as usize];
                                 // gap < cutoff + skin, compared squared: no root per candidate.
                                 let reach = ra + kb.position[3] + cutoff + skin;
-                                let pb = DVec3::new(kb.position[0], kb.position[1], kb.position[2]);
-                                if domain.separation(pa, pb).length_squared() < reach * reach {
+                                if domain.separation(pa, kb.position()).length_squared() < reach * reach {
                                     found.push(b as u32);
                                 }
                             }
@@ -283,7 +282,7 @@ impl NeighbourList {
             fill[b as usize] += 1;
         }
         self.start = count;
-        self.reference = state.position.clone();
+        self.reference = state.kinematics.iter().map(Kinematics::position).collect();
         self.builds += 1;
     }
 

@@ -33,6 +33,12 @@ impl Kinematics {
         (v[0], v[1], v[2]) = (predicted_velocity.x, predicted_velocity.y, predicted_velocity.z);
     }
 
+    /// Centre [m].
+    #[inline(always)]
+    pub fn position(&self) -> DVec3 {
+        DVec3::new(self.position[0], self.position[1], self.position[2])
+    }
+
     pub fn predicted_velocity(&self) -> DVec3 {
         DVec3::new(self.predicted_velocity[0], self.predicted_velocity[1], self.predicted_velocity[2])
     }
@@ -42,11 +48,10 @@ impl Kinematics {
 pub struct State {
     /// Stable particle id (the insertion order); the arrays themselves are reordered.
     pub id: Vec<u32>,
-    /// Centre [m].
-    pub position: Vec<DVec3>,
     /// Velocity [m/s].
     pub velocity: Vec<DVec3>,
-    /// What the pair forces read of each particle, in one cache line.
+    /// Position and predicted velocity, in one cache line: what the pair forces read of each
+    /// particle. The position is held only here ([`State::position`]).
     pub kinematics: Vec<Kinematics>,
     /// Total force of the last evaluation [N], then 0: padded so that the pair kernel adds a
     /// pair's force to a particle with one vector addition.
@@ -72,7 +77,6 @@ impl State {
         for (id, p) in particles.iter().enumerate() {
             let wall = model.wall_contact(p.material, p.radius)?;
             s.id.push(id as u32);
-            s.position.push(DVec3::from_array(p.position));
             s.velocity.push(DVec3::from_array(p.velocity));
             s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), p.radius, DVec3::from_array(p.velocity)));
             s.force.push(DVec4::ZERO);
@@ -91,6 +95,12 @@ impl State {
         Ok(s)
     }
 
+    /// Centre of particle `i` [m].
+    #[inline(always)]
+    pub fn position(&self, i: usize) -> DVec3 {
+        self.kinematics[i].position()
+    }
+
     pub fn len(&self) -> usize {
         self.id.len()
     }
@@ -105,7 +115,6 @@ impl State {
             *v = order.iter().map(|&o| v[o as usize]).collect();
         }
         apply(&mut self.id, order);
-        apply(&mut self.position, order);
         apply(&mut self.velocity, order);
         apply(&mut self.kinematics, order);
         apply(&mut self.force, order);
@@ -124,7 +133,6 @@ impl State {
             v.capacity() * std::mem::size_of::<T>()
         }
         b(&self.id)
-            + b(&self.position)
             + b(&self.velocity)
             + b(&self.kinematics)
             + b(&self.force)

@@ -24,7 +24,7 @@ pub enum Alarm {
 pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<f64, Alarm> {
     let st = &sim.state;
     for i in 0..st.len() {
-        let (p, v) = (st.position[i], st.velocity[i]);
+        let (p, v) = (st.position(i), st.velocity[i]);
         if !(p.is_finite() && v.is_finite()) {
             return Err(Alarm::NonFinite { step: sim.step, id: st.id[i] });
         }
@@ -46,7 +46,7 @@ pub fn largest_overlap(sim: &Simulation) -> (f64, u32, u32) {
     let mut worst = (0.0, 0, 0);
     for k in 0..list.len() {
         let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-        let gap = sim.domain.separation(st.position[a], st.position[b]).length() - st.radius[a] - st.radius[b];
+        let gap = sim.domain.separation(st.position(a), st.position(b)).length() - st.radius[a] - st.radius[b];
         let ratio = -gap / st.radius[a].min(st.radius[b]);
         if ratio > worst.0 {
             worst = (ratio, st.id[a], st.id[b]);
