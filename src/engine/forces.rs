@@ -63,9 +63,8 @@ fn for_each_pair_force(
 pub fn pair_force(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
     let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
     let p = &list.params;
-    let lane = |v: &[f64; 4]| DVec3::new(v[0], v[1], v[2]);
-    let d = domain.separation(lane(&a.position), lane(&b.position));
-    let u = lane(&a.predicted_velocity) - lane(&b.predicted_velocity);
+    let d = domain.separation(a.position(), b.position());
+    let u = a.predicted_velocity() - b.predicted_velocity();
     let r = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt();
     let gap = r - (b.position[3] + a.position[3]);
     // One division serves the normal and the speed.
@@ -288,9 +287,7 @@ mod tests {
                 let scalar = pair_force(kin, list, domain, k).extend(0.0);
                 assert_eq!(v.to_array().map(f64::to_bits), scalar.to_array().map(f64::to_bits), "pair {k}");
                 let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
-                let lane = |p: &[f64; 4]| DVec3::new(p[0], p[1], p[2]);
-                let gap =
-                    domain.separation(lane(&a.position), lane(&b.position)).length() - a.position[3] - b.position[3];
+                let gap = domain.separation(a.position(), b.position()).length() - a.position[3] - b.position[3];
                 touching += (gap < 0.0) as usize;
                 adhesive += (gap >= 0.0 && gap < list.params.cutoff[k]) as usize;
             }

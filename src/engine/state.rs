@@ -39,6 +39,7 @@ impl Kinematics {
         DVec3::new(self.position[0], self.position[1], self.position[2])
     }
 
+    #[inline(always)]
     pub fn predicted_velocity(&self) -> DVec3 {
         DVec3::new(self.predicted_velocity[0], self.predicted_velocity[1], self.predicted_velocity[2])
     }
