@@ -83,7 +83,7 @@ pub fn pair_force(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, k: 
 /// The repulsion of pair `k` between contact and its cutoff: minus the shifted adhesion law.
 #[inline]
 fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: f64) -> f64 {
-    list.laws[k].map_or(repulsion, |law| -law.adhesion(gap))
+    list.params.laws[k].map_or(repulsion, |law| -law.adhesion(gap))
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -171,7 +171,7 @@ impl Simulation {
                 let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
                 (p.stiffness[k] * -gap + p.damping[k] * approach, p.adhesion_in_contact[k])
             } else {
-                (0.0, list.laws[k].map_or(0.0, |l| l.adhesion(gap)))
+                (0.0, list.params.laws[k].map_or(0.0, |l| l.adhesion(gap)))
             };
             let (ia, ib) = (st.id[a], st.id[b]);
             out.push(Contact { a: ia.min(ib), b: ia.max(ib), gap, normal_force, adhesion });

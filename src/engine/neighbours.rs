@@ -11,6 +11,12 @@ use crate::physics::adhesion::Adhesion;
 use glam::DVec3;
 use rayon::prelude::*;
 
+/// Particles per task of the candidate search.
+const SEARCH_CHUNK: usize = 256;
+
+/// Pairs per task when the parameters are filled in.
+const PARAMS_CHUNK: usize = 1024;
+
 /// What the force loop needs of the pairs, fixed while a pair is in the list: one array per
 /// field, indexed by pair, so that a batch of consecutive pairs loads a field as one vector.
 #[derive(Debug, Clone, Default)]
@@ -23,32 +29,28 @@ pub struct PairParams {
     pub damping: Vec<f64>,
     /// Adhesive force held while in contact [N], attraction positive.
     pub adhesion_in_contact: Vec<f64>,
-}
-
-/// One pair's entries of [`PairParams`].
-#[derive(Debug, Clone, Copy)]
-struct PairValues {
-    cutoff: f64,
-    stiffness: f64,
-    damping: f64,
-    adhesion_in_contact: f64,
+    /// The adhesion law, evaluated only between contact and cutoff.
+    pub laws: Vec<Option<Adhesion>>,
 }
 
 impl PairParams {
-    fn values(&self, k: usize) -> PairValues {
-        PairValues {
-            cutoff: self.cutoff[k],
-            stiffness: self.stiffness[k],
-            damping: self.damping[k],
-            adhesion_in_contact: self.adhesion_in_contact[k],
-        }
+    /// Sets slot `j` of `slots` to pair `k` of `from`.
+    #[inline(always)]
+    fn copy(slots: ParamSlots<'_>, j: usize, from: &PairParams, k: usize) {
+        slots.0[j] = from.cutoff[k];
+        slots.1[j] = from.stiffness[k];
+        slots.2[j] = from.damping[k];
+        slots.3[j] = from.adhesion_in_contact[k];
+        slots.4[j] = from.laws[k];
     }
 
-    fn push(&mut self, v: PairValues) {
-        self.cutoff.push(v.cutoff);
-        self.stiffness.push(v.stiffness);
-        self.damping.push(v.damping);
-        self.adhesion_in_contact.push(v.adhesion_in_contact);
+    /// Every array `len` long, keeping what was allocated.
+    fn resize(&mut self, len: usize) {
+        self.cutoff.resize(len, 0.0);
+        self.stiffness.resize(len, 0.0);
+        self.damping.resize(len, 0.0);
+        self.adhesion_in_contact.resize(len, 0.0);
+        self.laws.resize(len, None);
     }
 
     fn bytes(&self) -> usize {
@@ -56,15 +58,18 @@ impl PairParams {
             + self.stiffness.capacity()
             + self.damping.capacity()
             + self.adhesion_in_contact.capacity())
+            + self.laws.capacity() * std::mem::size_of::<Option<Adhesion>>()
     }
 }
+
+/// One task's share of the arrays of [`PairParams`].
+type ParamSlots<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [Option<Adhesion>]);
 
 /// The list before a rebuild, in the memory order before the particles were sorted anew.
 struct Previous<'a> {
     first_start: Vec<u32>,
     second: Vec<u32>,
     params: PairParams,
-    laws: Vec<Option<Adhesion>>,
     /// New index -> previous index.
     order: &'a [u32],
 }
@@ -85,8 +90,8 @@ pub struct NeighbourList {
     pub first: Vec<u32>,
     pub second: Vec<u32>,
     pub params: PairParams,
-    /// The adhesion law of each pair, evaluated only between contact and cutoff.
-    pub laws: Vec<Option<Adhesion>>,
+    /// The parameter arrays of the build before last, kept for their allocations.
+    spare: PairParams,
     /// Pairs touching each particle: `incident[start[p]..start[p + 1]]`, each a pair index
     /// shifted left by one, low bit set when the particle is the pair's second.
     pub start: Vec<u32>,
@@ -150,7 +155,6 @@ impl NeighbourList {
             first_start: std::mem::take(&mut self.first_start),
             second: std::mem::take(&mut self.second),
             params: std::mem::take(&mut self.params),
-            laws: std::mem::take(&mut self.laws),
             order: &order,
         };
 
@@ -162,106 +166,162 @@ impl NeighbourList {
         for c in 0..cells {
             cell_start[c + 1] += cell_start[c];
         }
-        let skin = self.skin;
-        let st: &State = state;
-        let neighbours: Vec<Vec<u32>> = (0..n)
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|a| {
-                let pa = st.position(a);
-                let c = cell_of(pa);
-                let own = linear(c);
-                let ra = st.radius[a];
-                let cutoffs = model.cutoffs_of(st.material[a] as usize);
-                let mut found = Vec::new();
-                for dz in -1..=1 {
-                    let z = c[2] + dz;
-                    if z < 0 || z >= dims[2] {
-                        continue;
-                    }
-                    for dy in -1..=1 {
-                        for dx in -1..=1 {
-                            let (mut x, mut y) = (c[0] + dx, c[1] + dy);
-                            if domain.periodic_sides {
-                                x = x.rem_euclid(dims[0]);
-                                y = y.rem_euclid(dims[1]);
-                            } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
-                                continue;
-                            }
-                            // Memory follows the cells: a cell before a's holds only particles
-                            // before a, a cell after it only particles after a.
-                            let cell = linear([x, y, z]);
-                            if cell < own {
-                                continue;
-                            }
-                            let from = if cell == own { a + 1 } else { cell_start[cell] as usize };
-                            for b in from..cell_start[cell + 1] as usize {
-                                // The kinematics record holds the position and the radius.
-                                let kb = &st.kinematics[b];
-                                let cutoff = cutoffs[st.material[b] as usize];
-                                // gap < cutoff + skin, compared squared: no root per candidate.
-                                let reach = ra + kb.position[3] + cutoff + skin;
-                                if domain.separation(pa, kb.position()).length_squared() < reach * reach {
-                                    found.push(b as u32);
-                                }
-                            }
+        // The largest radius in each cell [m]: a cell farther from a particle than their
+        // reach cannot hold one of its pairs, and most of a small particle's 26 neighbour
+        // cells are that far.
+        let mut cell_radius = vec![0.0f64; cells];
+        for (c, r) in cell_radius.iter_mut().enumerate() {
+            let members = cell_start[c] as usize..cell_start[c + 1] as usize;
+            *r = state.radius[members].iter().copied().fold(0.0, f64::max);
+        }
+        // Each cell's neighbours that can hold partners of its particles, once per build:
+        // memory follows the cells, so a cell before another holds only particles before the
+        // other's, and only cells from a particle's own on hold partners after it in memory.
+        // Each entry is the cell and its offset (dx, dy, dz) as one index into 3 x 3 x 3.
+        let mut forward_start = Vec::with_capacity(cells + 1);
+        let mut forward: Vec<(u32, u8)> = Vec::with_capacity(14 * cells);
+        for own in 0..cells {
+            forward_start.push(forward.len() as u32);
+            let c = [own as i64 % dims[0], own as i64 / dims[0] % dims[1], own as i64 / (dims[0] * dims[1])];
+            for dz in -1..=1 {
+                let z = c[2] + dz;
+                if z < 0 || z >= dims[2] {
+                    continue;
+                }
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let (mut x, mut y) = (c[0] + dx, c[1] + dy);
+                        if domain.periodic_sides {
+                            x = x.rem_euclid(dims[0]);
+                            y = y.rem_euclid(dims[1]);
+                        } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
+                            continue;
+                        }
+                        let cell = linear([x, y, z]);
+                        if cell >= own {
+                            forward.push((cell as u32, ((dz + 1) * 9 + (dy + 1) * 3 + dx + 1) as u8));
                         }
                     }
                 }
-                // Small periodic grids visit a cell twice.
-                found.sort_unstable();
-                found.dedup();
-                found
+            }
+        }
+        forward_start.push(forward.len() as u32);
+        let skin = self.skin;
+        let st: &State = state;
+        let search = |a: usize, found: &mut Vec<u32>| {
+            let pa = st.position(a);
+            let c = cell_of(pa);
+            let own = linear(c);
+            let ra = st.radius[a];
+            let cutoffs = model.cutoffs_of(st.material[a] as usize);
+            let widest = ra + cutoffs.iter().copied().fold(0.0, f64::max) + skin;
+            // Squared distance along each axis from a to the neighbour cells at offsets -1, 0,
+            // +1 [m^2] (zero where a lies outside its clamped cell).
+            let near = |axis: usize| {
+                let lo = c[axis] as f64 * cell_size[axis];
+                [(pa[axis] - lo).max(0.0), 0.0, (lo + cell_size[axis] - pa[axis]).max(0.0)].map(|g| g * g)
+            };
+            let (near_x, near_y, near_z) = (near(0), near(1), near(2));
+            let before = found.len();
+            for &(cell, offset) in &forward[forward_start[own] as usize..forward_start[own + 1] as usize] {
+                let (cell, offset) = (cell as usize, offset as usize);
+                // A cell farther than the reach of its largest particle is skipped whole; the
+                // margin covers the rounding of the box distance against the separations.
+                let reach = (widest + cell_radius[cell]) * (1.0 + 1e-9);
+                if near_x[offset % 3] + near_y[offset / 3 % 3] + near_z[offset / 9] >= reach * reach {
+                    continue;
+                }
+                let from = if cell == own { a + 1 } else { cell_start[cell] as usize };
+                for b in from..cell_start[cell + 1] as usize {
+                    // The kinematics record holds the position and the radius.
+                    let kb = &st.kinematics[b];
+                    let cutoff = cutoffs[st.material[b] as usize];
+                    // gap < cutoff + skin, compared squared: no root per candidate.
+                    let reach = ra + kb.position[3] + cutoff + skin;
+                    if domain.separation(pa, kb.position()).length_squared() < reach * reach {
+                        found.push(b as u32);
+                    }
+                }
+            }
+            // Wrapped cells come out of order, and small periodic grids visit a cell twice.
+            let mine = &mut found[before..];
+            mine.sort_unstable();
+            let mut kept = 0;
+            for j in 0..mine.len() {
+                if j == 0 || mine[j] != mine[kept - 1] {
+                    mine[kept] = mine[j];
+                    kept += 1;
+                }
+            }
+            found.truncate(before + kept);
+        };
+        // One buffer per task, not one per particle: the allocations cost more than the search.
+        let pieces: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(SEARCH_CHUNK))
+            .into_par_iter()
+            .map(|t| {
+                let particles = t * SEARCH_CHUNK..((t + 1) * SEARCH_CHUNK).min(n);
+                let (mut counts, mut found) = (Vec::with_capacity(particles.len()), Vec::new());
+                for a in particles {
+                    let before = found.len();
+                    search(a, &mut found);
+                    counts.push((found.len() - before) as u32);
+                }
+                (counts, found)
             })
             .collect();
         self.first.clear();
         self.second.clear();
         self.first_start.clear();
-        for (a, list) in neighbours.iter().enumerate() {
-            self.first_start.push(self.first.len() as u32);
-            for &b in list {
-                self.first.push(a as u32);
-                self.second.push(b);
+        let mut a = 0u32;
+        for (counts, found) in &pieces {
+            for &count in counts {
+                self.first_start.push(self.first.len() as u32);
+                self.first.extend(std::iter::repeat_n(a, count as usize));
+                a += 1;
             }
+            self.second.extend_from_slice(found);
         }
         self.first_start.push(self.first.len() as u32);
         // A pair's parameters depend only on the pair, and cost several evaluations of the
         // adhesion law (its shift and its force held in contact): pairs already in the list
         // keep theirs.
-        let pairs: Vec<(PairValues, Option<Adhesion>)> = self
-            .first
-            .par_iter()
-            .zip(&self.second)
-            .with_min_len(1024)
-            .map(|(&a, &b)| {
-                if let Some(k) = previous.index_of(a, b) {
-                    return (previous.params.values(k), previous.laws[k]);
+        let mut params = std::mem::take(&mut self.spare);
+        params.resize(self.first.len());
+        let (first, second) = (&self.first, &self.second);
+        let PairParams { cutoff, stiffness, damping, adhesion_in_contact, laws } = &mut params;
+        let tasks = cutoff
+            .par_chunks_mut(PARAMS_CHUNK)
+            .zip(stiffness.par_chunks_mut(PARAMS_CHUNK))
+            .zip(damping.par_chunks_mut(PARAMS_CHUNK))
+            .zip(adhesion_in_contact.par_chunks_mut(PARAMS_CHUNK))
+            .zip(laws.par_chunks_mut(PARAMS_CHUNK));
+        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), in_contact), laws))| {
+            for j in 0..cutoff.len() {
+                let slots = (&mut *cutoff, &mut *stiffness, &mut *damping, &mut *in_contact, &mut *laws);
+                let k = t * PARAMS_CHUNK + j;
+                if let Some(old) = previous.index_of(first[k], second[k]) {
+                    PairParams::copy(slots, j, &previous.params, old);
+                    continue;
                 }
                 // In id order, so that the parameters do not depend on which of the two the
                 // memory order put first when the pair entered the list: a run resumed from a
                 // frame (a fresh list) then repeats the original bit for bit.
-                let (a, b) = if st.id[a as usize] < st.id[b as usize] { (a, b) } else { (b, a) };
-                let (a, b) = (a as usize, b as usize);
+                let (a, b) = (first[k] as usize, second[k] as usize);
+                let (a, b) = if st.id[a] < st.id[b] { (a, b) } else { (b, a) };
                 let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
                 let inter = model
                     .contact(ma, mb, st.radius[a], st.radius[b])
                     .expect("every pair of the scene was given a stiffness when the model was built");
-                let values = PairValues {
-                    cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
-                    stiffness: inter.contact.stiffness,
-                    damping: inter.contact.damping,
-                    adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
-                };
-                (values, inter.adhesion)
-            })
-            .collect();
-        self.params = PairParams::default();
-        self.laws = Vec::with_capacity(pairs.len());
-        for (values, law) in pairs {
-            self.params.push(values);
-            self.laws.push(law);
-        }
-        self.adhesive = self.laws.iter().any(Option::is_some);
+                slots.0[j] = inter.adhesion.map_or(0.0, |l| l.cutoff);
+                slots.1[j] = inter.contact.stiffness;
+                slots.2[j] = inter.contact.damping;
+                slots.3[j] = inter.adhesion.map_or(0.0, |l| l.in_contact());
+                slots.4[j] = inter.adhesion;
+            }
+        });
+        self.params = params;
+        self.spare = previous.params;
+        self.adhesive = self.params.laws.iter().any(Option::is_some);
         let same = |v: &[f64]| v.iter().all(|x| x.to_bits() == v[0].to_bits());
         self.uniform_contact = same(&self.params.stiffness) && same(&self.params.damping);
 
@@ -314,7 +374,7 @@ impl NeighbourList {
         b(&self.first)
             + b(&self.second)
             + self.params.bytes()
-            + b(&self.laws)
+            + self.spare.bytes()
             + b(&self.start)
             + b(&self.first_start)
             + b(&self.incident)
@@ -323,5 +383,65 @@ impl NeighbourList {
 
     pub fn is_empty(&self) -> bool {
         self.first.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::Simulation;
+    use std::collections::BTreeSet;
+
+    /// Every pair whose gap is below its cutoff plus the skin, by ids, from all n^2 / 2 pairs.
+    fn all_pairs_within_reach(state: &State, model: &Model, domain: &Domain, skin: f64) -> BTreeSet<(u32, u32)> {
+        let mut pairs = BTreeSet::new();
+        for a in 0..state.len() {
+            for b in a + 1..state.len() {
+                let cutoff = model.cutoff(state.material[a] as usize, state.material[b] as usize);
+                let gap = domain.separation(state.position(a), state.position(b)).length()
+                    - state.radius[a]
+                    - state.radius[b];
+                if gap < cutoff + skin {
+                    pairs.insert((state.id[a].min(state.id[b]), state.id[a].max(state.id[b])));
+                }
+            }
+        }
+        pairs
+    }
+
+    /// The cell search with its pruning of far cells finds exactly the pairs of the exhaustive
+    /// search, on the adhesive bench bed (polydisperse, walls) and on the same bed shifted by
+    /// half a box across periodic sides, for a small and a large skin.
+    #[test]
+    fn the_list_holds_exactly_the_pairs_within_reach() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
+        let scene = crate::scene::Scene::load(path).unwrap();
+        let model = crate::model::Model::new(&scene).unwrap();
+        let particles = crate::scene::insertion::insert(&scene).unwrap();
+        // Every third particle: the exhaustive search stays quick.
+        let particles: Vec<_> = particles.into_iter().step_by(3).collect();
+        let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
+        let mut shifted = sim.state.clone();
+        for k in &mut shifted.kinematics {
+            k.position[0] = (k.position[0] + 0.5 * sim.domain.size.x) % sim.domain.size.x;
+        }
+        let periodic = Domain { periodic_sides: true, ..sim.domain };
+        for (state, domain) in [(&sim.state, &sim.domain), (&shifted, &periodic)] {
+            for skin in [0.1e-6, 3e-6] {
+                let mut state = state.clone();
+                let mut list = NeighbourList::new(skin);
+                list.rebuild(&mut state, &model, domain);
+                let listed: BTreeSet<(u32, u32)> = (0..list.len())
+                    .map(|k| {
+                        let (a, b) = (state.id[list.first[k] as usize], state.id[list.second[k] as usize]);
+                        (a.min(b), a.max(b))
+                    })
+                    .collect();
+                assert_eq!(listed.len(), list.len(), "a pair listed twice");
+                let expected = all_pairs_within_reach(&state, &model, domain, skin);
+                assert!(expected.len() > state.len(), "{} pairs", expected.len());
+                assert_eq!(listed, expected, "periodic {}, skin {skin:e} m", domain.periodic_sides);
+            }
+        }
     }
 }
