@@ -185,6 +185,26 @@ mod tests {
         }
     }
 
+    /// Where the double layer is dropped as negligible, it is far below the last bit of the
+    /// van der Waals force, for every pair of materials and the paper's range of radii.
+    #[test]
+    fn the_double_layer_is_dropped_only_below_the_last_bit_of_the_net_force() {
+        use crate::physics::double_layer::{FIXED_LAYER_THICKNESS, NEGLIGIBLE_DECAY};
+        for i in 0..3 {
+            for j in i..3 {
+                for (r1, r2) in [(0.75e-6, 0.75e-6), (0.75e-6, 7.5e-6), (7.5e-6, 7.5e-6)] {
+                    let law = bare(i, j, r1, r2);
+                    let dl = law.double_layer.unwrap();
+                    let gap = FIXED_LAYER_THICKNESS + NEGLIGIBLE_DECAY / dl.kappa;
+                    let dropped = dl.kappa * dl.energy_scale * (-NEGLIGIBLE_DECAY).exp();
+                    let vdw = law.van_der_waals.unwrap().force(gap).abs();
+                    assert!(dropped < 1e-20 * vdw, "{i}-{j} {r1:e} {r2:e}: {dropped:e} N against {vdw:e} N");
+                    assert_eq!(dl.force(gap * 1.001), 0.0);
+                }
+            }
+        }
+    }
+
     #[test]
     fn applied_force_is_continuous_at_contact_and_cutoff() {
         let law = Adhesion::new(bare(0, 0, 0.8e-6, 0.8e-6), 50e-9);

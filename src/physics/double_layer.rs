@@ -30,9 +30,16 @@ impl DoubleLayer {
     }
 }
 
+/// Debye lengths beyond which the law is taken as zero: exp(-60) = 8.8e-27 of its value at
+/// D = 0, about 1e-22 of the van der Waals force at that gap (19 nm in pore solution) for the
+/// paper's particles, so far below the last bit of the net force. Most gaps between contact and
+/// the adhesion cutoff are beyond it, and the exponential is a quarter of the law's cost.
+pub const NEGLIGIBLE_DECAY: f64 = 60.0;
+
 impl GapLaw for DoubleLayer {
     fn energy(&self, gap: f64) -> f64 {
-        self.energy_scale * (-self.kappa * (gap - FIXED_LAYER_THICKNESS)).exp()
+        let decay = self.kappa * (gap - FIXED_LAYER_THICKNESS);
+        if decay > NEGLIGIBLE_DECAY { 0.0 } else { self.energy_scale * (-decay).exp() }
     }
 
     fn force(&self, gap: f64) -> f64 {

@@ -31,10 +31,13 @@ impl VanDerWaals {
         let s = h * h + 2.0 * (r1 + r2) * h;
         let t = s + 2.0 * p;
         let ds = 2.0 * h + 2.0 * (r1 + r2);
+        // Two divisions instead of seven: the force loop evaluates this between contact and
+        // cutoff for every pair there, every step.
+        let (inv_s, inv_t) = (1.0 / s, 1.0 / t);
         // ln(s/t) as ln(1 - 2p/t) keeps precision when s << t (small gaps between large spheres).
-        let log_term = (-2.0 * p / t).ln_1p();
-        let value = (p / s + p / t + log_term) / 6.0;
-        let derivative = (-p * ds / (s * s) - p * ds / (t * t) + ds / s - ds / t) / 6.0;
+        let log_term = (-2.0 * p * inv_t).ln_1p();
+        let value = (p * inv_s + p * inv_t + log_term) / 6.0;
+        let derivative = ds * (inv_s - inv_t - p * (inv_s * inv_s + inv_t * inv_t)) / 6.0;
         (value, derivative)
     }
 
