@@ -22,6 +22,11 @@ pub struct Args {
     /// Steps to time.
     #[arg(long, default_value_t = 5000)]
     steps: u64,
+    /// Steps to run first, untimed and unrecorded, so that the timing starts from the state
+    /// they reach: a bed settled without adhesion takes thousands of steps to settle into its
+    /// adhesive contacts, and rebuilds its list several times as often meanwhile.
+    #[arg(long, default_value_t = 0)]
+    warmup: u64,
     /// Worker threads.
     #[arg(long, default_value_t = 1)]
     threads: usize,
@@ -175,6 +180,16 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
     let seeded = insert(&scene)?;
     let mut sim = pool.install(|| Simulation::new(&scene, model, &seeded))?;
+    let stop = AtomicBool::new(false);
+    if args.warmup > 0 {
+        let end = sim.step + args.warmup;
+        let warm = pool.install(|| runner::run(&mut sim, &scene, end, &mut [], &mut [], &stop, &mut |_| {}))?;
+        if let runner::End::Alarm(a) = &warm.end {
+            anyhow::bail!("the warm-up stopped early: {a}");
+        }
+        sim.stage_times = Default::default();
+    }
+    let builds_before = sim.neighbours.builds;
     let out = std::env::temp_dir().join(format!("cemdem-bench-{}.mcap", std::process::id()));
     let mut archive: Vec<Box<dyn Observer>> = Vec::new();
     if !args.no_record {
@@ -182,7 +197,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         archive.push(Box::new(McapRecorder::create(&out, &header)?));
     }
     let end = sim.step + args.steps;
-    let stop = AtomicBool::new(false);
     let outcome = pool.install(|| runner::run(&mut sim, &scene, end, &mut archive, &mut [], &stop, &mut |_| {}))?;
     for o in &mut archive {
         o.finish()?;
@@ -205,6 +219,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
             writeln!(f, "{i},{:.17e},{:.17e},{:.17e}", p[0], p[1], p[2])?;
         }
     }
+    // Pairs the force loop finds touching, and between contact and cutoff (where it evaluates
+    // the adhesion law), at the end.
+    let contacts = sim.contacts();
+    let touching = contacts.iter().filter(|c| c.gap < 0.0).count();
+    let within_cutoff = contacts.len() - touching;
     let report = json!({
         "scene": scene.name,
         "particles": sim.state.len(),
@@ -220,8 +239,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "recording": per_step_us(outcome.recording_seconds),
             "total": per_step_us(outcome.wall_seconds),
         },
-        "neighbour_builds": sim.neighbours.builds,
+        "warmup_steps": args.warmup,
+        "neighbour_builds": sim.neighbours.builds - builds_before,
         "pairs_per_particle": sim.neighbours.len() as f64 / n,
+        "touching_pairs_per_particle": touching as f64 / n,
+        "pairs_within_cutoff_per_particle": within_cutoff as f64 / n,
         "engine_bytes_per_particle": sim.memory_bytes() as f64 / n,
         "peak_rss_bytes_per_particle": peak_rss().map(|b| b as f64 / n),
         "recording_bytes": bytes,
@@ -232,10 +254,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "bench {}: {} particles, {} steps on {} thread(s){}",
+            "bench {}: {} particles, {} steps{} on {} thread(s){}",
             scene.name,
             sim.state.len(),
             outcome.steps,
+            if args.warmup > 0 { format!(" after {} untimed", args.warmup) } else { String::new() },
             args.threads,
             if args.no_record { ", no recording" } else { "" }
         );
@@ -253,9 +276,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
             per_step_us(outcome.wall_seconds)
         );
         println!(
-            "  neighbour list    {} builds, {:.2} pairs per particle",
-            sim.neighbours.builds,
-            sim.neighbours.len() as f64 / n
+            "  neighbour list    {} builds, {:.2} pairs per particle: {:.2} touching, {:.2} between contact and cutoff",
+            sim.neighbours.builds - builds_before,
+            sim.neighbours.len() as f64 / n,
+            touching as f64 / n,
+            within_cutoff as f64 / n
         );
         println!(
             "  memory            {:.0} engine bytes per particle; peak RSS {:.0} bytes per particle",
