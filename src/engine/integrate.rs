@@ -28,8 +28,7 @@ pub fn kick_drift(
     close_previous: bool,
 ) -> (f64, f64) {
     let n = state.len();
-    let State { velocity, kinematics, force, inv_mass, body_force, drag, radius, wall_stiffness, wall_damping, .. } =
-        state;
+    let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
     let has_reference = reference.len() == n;
     velocity
         .par_chunks_mut(CHUNK)
@@ -38,8 +37,7 @@ pub fn kick_drift(
         .enumerate()
         .map(|(c, ((v, kin), f))| {
             let range = c * CHUNK..c * CHUNK + v.len();
-            let (im, body, drag, r) =
-                (&inv_mass[range.clone()], &body_force[range.clone()], &drag[range.clone()], &radius[range.clone()]);
+            let (im, body, drag) = (&inv_mass[range.clone()], &body_force[range.clone()], &drag[range.clone()]);
             let (wk, wg) = (&wall_stiffness[range.clone()], &wall_damping[range.clone()]);
             let mut moved = (0.0, 0.0);
             for i in 0..v.len() {
@@ -50,8 +48,10 @@ pub fn kick_drift(
                 v[i] += half_kick;
                 let vp = v[i] + half_kick;
                 let x = domain.wrap(kin[i].position() + v[i] * dt);
+                // The radius from the record the drift has just read, not from its own array.
+                let r = kin[i].position[3];
                 kin[i].set(x, vp);
-                f[i] = own_force(domain, x, vp, body[i], drag[i], r[i], wk[i], wg[i]).extend(0.0);
+                f[i] = own_force(domain, x, vp, body[i], drag[i], r, wk[i], wg[i]).extend(0.0);
                 let d2 = if has_reference { x.distance_squared(reference[range.start + i]) } else { f64::INFINITY };
                 // A branch that is almost never taken, instead of a chain of maxima from one
                 // particle to the next.
