@@ -28,6 +28,15 @@ impl Domain {
         if self.periodic_sides { DVec3::new(p.x.rem_euclid(self.size.x), p.y.rem_euclid(self.size.y), p.z) } else { p }
     }
 
+    /// Whether a sphere at `p` of radius `r` overlaps a wall: where [`Domain::wall_force`] can
+    /// be other than zero, from the same differences.
+    #[inline(always)]
+    pub fn touches_wall(&self, p: DVec3, r: f64) -> bool {
+        r - p.z > 0.0
+            || (!self.periodic_sides
+                && (r - p.x > 0.0 || r - (self.size.x - p.x) > 0.0 || r - p.y > 0.0 || r - (self.size.y - p.y) > 0.0))
+    }
+
     /// Wall force on a sphere at `p` with velocity `v`, radius `r`, wall stiffness `k` and damping `g` [N].
     #[inline(always)]
     pub fn wall_force(&self, p: DVec3, v: DVec3, r: f64, k: f64, g: f64) -> DVec3 {

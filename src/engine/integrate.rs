@@ -51,7 +51,7 @@ pub fn kick_drift(
                 // The radius from the record the drift has just read, not from its own array.
                 let r = kin[i].position[3];
                 kin[i].set(x, vp);
-                f[i] = own_force(domain, x, vp, body[i], drag[i], r, wk[i], wg[i]).extend(0.0);
+                f[i] = own_force(domain, x, vp, body[i], drag[i], r, &wk[i], &wg[i]).extend(0.0);
                 let d2 = if has_reference { x.distance_squared(reference[range.start + i]) } else { f64::INFINITY };
                 // A branch that is almost never taken, instead of a chain of maxima from one
                 // particle to the next.
@@ -141,11 +141,16 @@ pub fn mean_restitution_at_step(w: f64, zeta: f64) -> f64 {
     (0..PHASES).map(|j| restitution_at_step(w, zeta, (j as f64 + 0.5) / PHASES as f64)).sum::<f64>() / PHASES as f64
 }
 
-/// Body, drag and wall forces on one particle [N].
+/// Body, drag and wall forces on one particle [N]; the wall stiffness `k` and damping `g` are
+/// read only if it touches a wall.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn own_force(domain: &Domain, x: DVec3, v: DVec3, body: f64, drag: f64, r: f64, k: f64, g: f64) -> DVec3 {
-    DVec3::new(0.0, 0.0, body) - drag * v + domain.wall_force(x, v, r, k, g)
+fn own_force(domain: &Domain, x: DVec3, v: DVec3, body: f64, drag: f64, r: f64, k: &f64, g: &f64) -> DVec3 {
+    let free = DVec3::new(0.0, 0.0, body) - drag * v;
+    // Most particles touch no wall: one branch, taken alike by most neighbours in memory,
+    // instead of the wall force's five selects for every particle. Adding its zero would
+    // change no bit.
+    if domain.touches_wall(x, r) { free + domain.wall_force(x, v, r, *k, *g) } else { free }
 }
 
 /// Sets `force` to the body, drag and wall forces at the present state (the start of a run).
@@ -158,8 +163,8 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
             state.body_force[i],
             state.drag[i],
             state.radius[i],
-            state.wall_stiffness[i],
-            state.wall_damping[i],
+            &state.wall_stiffness[i],
+            &state.wall_damping[i],
         )
         .extend(0.0);
     }
