@@ -23,15 +23,79 @@ const BLOCK: usize = 2048;
 /// Fewer pairs than this are summed on one thread whatever the pool size.
 const PARALLEL_MIN_PAIRS: usize = 16_384;
 
-/// Calls `sink(k, f)` with the force `f` [N] (then 0) of each pair `k` of `pairs` on its
-/// first particle, in pair order.
+/// Where the pair forces go, in pair order.
+trait PairSink {
+    /// The force `f` [N] (then 0) of pair `k` on its first particle.
+    fn put(&mut self, k: usize, f: DVec4);
+
+    /// [`PairSink::put`] from the vector kernel, as one register.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d);
+}
+
+/// One thread: each force added to its first particle and taken from its second as it is
+/// computed.
+struct Scatter<'a> {
+    force: &'a mut [DVec4],
+    first: &'a [u32],
+    second: &'a [u32],
+}
+
+impl PairSink for Scatter<'_> {
+    #[inline(always)]
+    fn put(&mut self, k: usize, f: DVec4) {
+        self.force[self.first[k] as usize] += f;
+        self.force[self.second[k] as usize] -= f;
+    }
+
+    /// One 32-byte load and store per particle: the compiler splits the lanes of a glam
+    /// subtraction into pieces, and the next pair's load of the same force then cannot be
+    /// forwarded from them.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d) {
+        use std::arch::x86_64::*;
+        let a: *mut f64 = (&mut self.force[self.first[k] as usize] as *mut DVec4).cast();
+        // SAFETY: a DVec4 is four f64 (repr C); AVX2 is the caller's guarantee.
+        unsafe { _mm256_storeu_pd(a, _mm256_add_pd(_mm256_loadu_pd(a), f)) };
+        let b: *mut f64 = (&mut self.force[self.second[k] as usize] as *mut DVec4).cast();
+        // SAFETY: as above.
+        unsafe { _mm256_storeu_pd(b, _mm256_sub_pd(_mm256_loadu_pd(b), f)) };
+    }
+}
+
+/// Several threads: each force in its pair's slot of a block starting at pair `first_pair`.
+struct Slots<'a> {
+    block: &'a mut [DVec4],
+    first_pair: usize,
+}
+
+impl PairSink for Slots<'_> {
+    #[inline(always)]
+    fn put(&mut self, k: usize, f: DVec4) {
+        self.block[k - self.first_pair] = f;
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d) {
+        let slot: *mut f64 = (&mut self.block[k - self.first_pair] as *mut DVec4).cast();
+        // SAFETY: a DVec4 is four f64 (repr C); AVX2 is the caller's guarantee.
+        unsafe { std::arch::x86_64::_mm256_storeu_pd(slot, f) };
+    }
+}
+
+/// Gives `sink` the force of each pair of `pairs`, in pair order.
 #[inline(always)]
 fn for_each_pair_force(
     kin: &[Kinematics],
     list: &NeighbourList,
     domain: &Domain,
     pairs: Range<usize>,
-    mut sink: impl FnMut(usize, DVec4),
+    sink: &mut impl PairSink,
 ) {
     let mut scalar_from = pairs.start;
     #[cfg(target_arch = "x86_64")]
@@ -43,15 +107,15 @@ fn for_each_pair_force(
         assert!(list.len() >= pairs.end && kin.len() >= list.particles());
         unsafe {
             match (list.is_adhesive(), list.has_uniform_contact()) {
-                (true, true) => avx2::pair_forces::<true, true>(kin, list, domain, batches, &mut sink),
-                (true, false) => avx2::pair_forces::<true, false>(kin, list, domain, batches, &mut sink),
-                (false, true) => avx2::pair_forces::<false, true>(kin, list, domain, batches, &mut sink),
-                (false, false) => avx2::pair_forces::<false, false>(kin, list, domain, batches, &mut sink),
+                (true, true) => avx2::pair_forces::<true, true>(kin, list, domain, batches, sink),
+                (true, false) => avx2::pair_forces::<true, false>(kin, list, domain, batches, sink),
+                (false, true) => avx2::pair_forces::<false, true>(kin, list, domain, batches, sink),
+                (false, false) => avx2::pair_forces::<false, false>(kin, list, domain, batches, sink),
             }
         }
     }
     for k in scalar_from..pairs.end {
-        sink(k, pair_force(kin, list, domain, k).extend(0.0));
+        sink.put(k, pair_force(kin, list, domain, k).extend(0.0));
     }
 }
 
@@ -88,8 +152,7 @@ fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: 
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Domain, Kinematics, NeighbourList, adhesion_out_of_contact};
-    use glam::DVec4;
+    use super::{Domain, Kinematics, NeighbourList, PairSink, adhesion_out_of_contact};
     use std::arch::x86_64::*;
     use std::ops::Range;
 
@@ -108,7 +171,7 @@ mod avx2 {
         list: &NeighbourList,
         domain: &Domain,
         pairs: Range<usize>,
-        sink: &mut impl FnMut(usize, DVec4),
+        sink: &mut impl PairSink,
     ) {
         debug_assert_eq!(pairs.len() % LANES, 0);
         let kin = kin.as_ptr();
@@ -177,7 +240,8 @@ mod avx2 {
             let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, sign), inv_r);
             let columns = [_mm256_mul_pd(dx, scale), _mm256_mul_pd(dy, scale), _mm256_mul_pd(dz, scale), zero];
             for (l, f) in transpose(columns).into_iter().enumerate() {
-                sink(k + l, DVec4::from_array(store(f)));
+                // SAFETY: AVX2 is enabled here.
+                unsafe { sink.put_avx2(k + l, f) };
             }
         }
     }
@@ -231,11 +295,8 @@ mod avx2 {
 pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec4>) {
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
-        let (kin, force) = (&state.kinematics, &mut state.force);
-        for_each_pair_force(kin, list, domain, 0..list.len(), |k, f| {
-            force[list.first[k] as usize] += f;
-            force[list.second[k] as usize] -= f;
-        });
+        let mut sink = Scatter { force: &mut state.force, first: &list.first, second: &list.second };
+        for_each_pair_force(&state.kinematics, list, domain, 0..list.len(), &mut sink);
         return;
     }
     pair_slots.resize(list.len(), DVec4::ZERO);
@@ -243,7 +304,8 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
         let kin = &state.kinematics;
         pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
             let k0 = c * BLOCK;
-            for_each_pair_force(kin, list, domain, k0..k0 + block.len(), |k, f| block[k - k0] = f);
+            let pairs = k0..k0 + block.len();
+            for_each_pair_force(kin, list, domain, pairs, &mut Slots { block, first_pair: k0 });
         });
     }
     let slots: &[DVec4] = pair_slots;
@@ -282,7 +344,7 @@ mod tests {
         let (mut touching, mut adhesive) = (0, 0);
         for (kin, domain) in [(&sim.state.kinematics, &sim.domain), (&shifted, &periodic)] {
             let mut vector = vec![DVec4::ZERO; list.len()];
-            for_each_pair_force(kin, list, domain, 0..list.len(), |k, f| vector[k] = f);
+            for_each_pair_force(kin, list, domain, 0..list.len(), &mut Slots { block: &mut vector, first_pair: 0 });
             for (k, v) in vector.iter().enumerate() {
                 let scalar = pair_force(kin, list, domain, k).extend(0.0);
                 assert_eq!(v.to_array().map(f64::to_bits), scalar.to_array().map(f64::to_bits), "pair {k}");
