@@ -167,7 +167,7 @@ impl NeighbourList {
             cell_start[c + 1] += cell_start[c];
         }
         // The largest radius in each cell [m]: a cell farther from a particle than their
-        // reach cannot hold one of its pairs, and most of a small particle's 26 neighbour
+        // reach cannot hold one of its pairs, and many of a small particle's 26 neighbour
         // cells are that far.
         let mut cell_radius = vec![0.0f64; cells];
         for (c, r) in cell_radius.iter_mut().enumerate() {
@@ -255,7 +255,7 @@ impl NeighbourList {
             }
             found.truncate(before + kept);
         };
-        // One buffer per task, not one per particle: the allocations cost more than the search.
+        // One buffer per task rather than one per particle.
         let pieces: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(SEARCH_CHUNK))
             .into_par_iter()
             .map(|t| {
