@@ -31,9 +31,10 @@ impl DoubleLayer {
 }
 
 /// Debye lengths beyond which the law is taken as zero: exp(-60) = 8.8e-27 of its value at
-/// D = 0, about 1e-22 of the van der Waals force at that gap (19 nm in pore solution) for the
-/// paper's particles, so far below the last bit of the net force. Most gaps between contact and
-/// the adhesion cutoff are beyond it, and the exponential is a quarter of the law's cost.
+/// D = 0, below 1e-20 of the van der Waals force at that gap (19 nm in pore solution) for every
+/// pair of the paper's materials and radii (tested), so far below the last bit of the net force.
+/// Most gaps between contact and the adhesion cutoff are beyond it, and there the force loop
+/// saves one of the law's three exponentials.
 pub const NEGLIGIBLE_DECAY: f64 = 60.0;
 
 impl GapLaw for DoubleLayer {
