@@ -323,24 +323,19 @@ pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain,
 mod tests {
     use super::*;
     use crate::engine::Simulation;
+    use crate::engine::testing::{across_periodic_sides, adhesive_bench_bed};
 
     /// The vector kernel against the scalar pair force, bit for bit, on the adhesive bench bed
     /// after some settling (pairs in contact, within the cutoff and beyond it), and again with
     /// the bed shifted by half a box across periodic sides (the minimum image).
     #[test]
     fn the_vector_kernel_gives_the_bits_of_the_scalar_pair_force() {
-        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
-        let scene = crate::scene::Scene::load(path).unwrap();
-        let model = crate::model::Model::new(&scene).unwrap();
-        let particles = crate::scene::insertion::insert(&scene).unwrap();
+        let (scene, model, particles) = adhesive_bench_bed();
         let mut sim = Simulation::new(&scene, model, &particles).unwrap();
         sim.advance_by(200);
         let list = &sim.neighbours;
         let mut shifted = sim.state.kinematics.clone();
-        for k in &mut shifted {
-            k.position[0] = (k.position[0] + 0.5 * sim.domain.size.x) % sim.domain.size.x;
-        }
-        let periodic = Domain { periodic_sides: true, ..sim.domain };
+        let periodic = across_periodic_sides(&mut shifted, &sim.domain);
         let (mut touching, mut adhesive) = (0, 0);
         for (kin, domain) in [(&sim.state.kinematics, &sim.domain), (&shifted, &periodic)] {
             let mut vector = vec![DVec4::ZERO; list.len()];

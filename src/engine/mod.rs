@@ -200,3 +200,31 @@ impl Simulation {
         f
     }
 }
+
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::domain::Domain;
+    use super::state::Kinematics;
+    use crate::model::Model;
+    use crate::scene::Scene;
+    use crate::scene::insertion::{Seeded, insert};
+
+    /// The scene, model and particles of `configs/bench-lammps-bed-adhesive.toml`: 7,200
+    /// polydisperse particles with walls, in contact, within the adhesion cutoff and beyond it.
+    pub fn adhesive_bench_bed() -> (Scene, Model, Vec<Seeded>) {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
+        let scene = Scene::load(path).unwrap();
+        let model = Model::new(&scene).unwrap();
+        let particles = insert(&scene).unwrap();
+        (scene, model, particles)
+    }
+
+    /// `kinematics` moved by half the box along x and wrapped, with the domain made periodic:
+    /// pairs that straddled the middle of the box then straddle its periodic sides.
+    pub fn across_periodic_sides(kinematics: &mut [Kinematics], domain: &Domain) -> Domain {
+        for k in kinematics {
+            k.position[0] = (k.position[0] + 0.5 * domain.size.x) % domain.size.x;
+        }
+        Domain { periodic_sides: true, ..*domain }
+    }
+}

@@ -390,6 +390,7 @@ impl NeighbourList {
 mod tests {
     use super::*;
     use crate::engine::Simulation;
+    use crate::engine::testing::{across_periodic_sides, adhesive_bench_bed};
     use std::collections::BTreeSet;
 
     /// Every pair whose gap is below its cutoff plus the skin, by ids, from all n^2 / 2 pairs.
@@ -414,18 +415,12 @@ mod tests {
     /// half a box across periodic sides, for a small and a large skin.
     #[test]
     fn the_list_holds_exactly_the_pairs_within_reach() {
-        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
-        let scene = crate::scene::Scene::load(path).unwrap();
-        let model = crate::model::Model::new(&scene).unwrap();
-        let particles = crate::scene::insertion::insert(&scene).unwrap();
+        let (scene, model, particles) = adhesive_bench_bed();
         // Every third particle: the exhaustive search stays quick.
         let particles: Vec<_> = particles.into_iter().step_by(3).collect();
         let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
         let mut shifted = sim.state.clone();
-        for k in &mut shifted.kinematics {
-            k.position[0] = (k.position[0] + 0.5 * sim.domain.size.x) % sim.domain.size.x;
-        }
-        let periodic = Domain { periodic_sides: true, ..sim.domain };
+        let periodic = across_periodic_sides(&mut shifted.kinematics, &sim.domain);
         for (state, domain) in [(&sim.state, &sim.domain), (&shifted, &periodic)] {
             for skin in [0.1e-6, 3e-6] {
                 let mut state = state.clone();
