@@ -33,15 +33,25 @@ pub struct PairParams {
     pub laws: Vec<Option<Adhesion>>,
 }
 
+/// One pair's entries of [`PairParams`].
+#[derive(Debug, Clone, Copy)]
+struct PairValues {
+    cutoff: f64,
+    stiffness: f64,
+    damping: f64,
+    adhesion_in_contact: f64,
+    law: Option<Adhesion>,
+}
+
 impl PairParams {
-    /// Sets slot `j` of `slots` to pair `k` of `from`.
-    #[inline(always)]
-    fn copy(slots: ParamSlots<'_>, j: usize, from: &PairParams, k: usize) {
-        slots.0[j] = from.cutoff[k];
-        slots.1[j] = from.stiffness[k];
-        slots.2[j] = from.damping[k];
-        slots.3[j] = from.adhesion_in_contact[k];
-        slots.4[j] = from.laws[k];
+    fn values(&self, k: usize) -> PairValues {
+        PairValues {
+            cutoff: self.cutoff[k],
+            stiffness: self.stiffness[k],
+            damping: self.damping[k],
+            adhesion_in_contact: self.adhesion_in_contact[k],
+            law: self.laws[k],
+        }
     }
 
     /// Every array `len` long, keeping what was allocated.
@@ -62,8 +72,24 @@ impl PairParams {
     }
 }
 
-/// One task's share of the arrays of [`PairParams`].
-type ParamSlots<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [f64], &'a mut [Option<Adhesion>]);
+/// One task's share of the arrays of [`PairParams`], written in place.
+struct ParamChunk<'a> {
+    cutoff: &'a mut [f64],
+    stiffness: &'a mut [f64],
+    damping: &'a mut [f64],
+    adhesion_in_contact: &'a mut [f64],
+    laws: &'a mut [Option<Adhesion>],
+}
+
+impl ParamChunk<'_> {
+    fn set(&mut self, j: usize, v: PairValues) {
+        self.cutoff[j] = v.cutoff;
+        self.stiffness[j] = v.stiffness;
+        self.damping[j] = v.damping;
+        self.adhesion_in_contact[j] = v.adhesion_in_contact;
+        self.laws[j] = v.law;
+    }
+}
 
 /// The list before a rebuild, in the memory order before the particles were sorted anew.
 struct Previous<'a> {
@@ -206,6 +232,9 @@ impl NeighbourList {
             }
         }
         forward_start.push(forward.len() as u32);
+        // Each material's largest cutoff with any material [m].
+        let widest_cutoff: Vec<f64> =
+            (0..model.materials.len()).map(|m| model.cutoffs_of(m).iter().copied().fold(0.0, f64::max)).collect();
         let skin = self.skin;
         let st: &State = state;
         let search = |a: usize, found: &mut Vec<u32>| {
@@ -214,7 +243,7 @@ impl NeighbourList {
             let own = linear(c);
             let ra = st.radius[a];
             let cutoffs = model.cutoffs_of(st.material[a] as usize);
-            let widest = ra + cutoffs.iter().copied().fold(0.0, f64::max) + skin;
+            let widest = ra + widest_cutoff[st.material[a] as usize] + skin;
             // Squared distance along each axis from a to the neighbour cells at offsets -1, 0,
             // +1 [m^2] (zero where a lies outside its clamped cell).
             let near = |axis: usize| {
@@ -295,28 +324,15 @@ impl NeighbourList {
             .zip(damping.par_chunks_mut(PARAMS_CHUNK))
             .zip(adhesion_in_contact.par_chunks_mut(PARAMS_CHUNK))
             .zip(laws.par_chunks_mut(PARAMS_CHUNK));
-        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), in_contact), laws))| {
-            for j in 0..cutoff.len() {
-                let slots = (&mut *cutoff, &mut *stiffness, &mut *damping, &mut *in_contact, &mut *laws);
+        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), adhesion_in_contact), laws))| {
+            let mut chunk = ParamChunk { cutoff, stiffness, damping, adhesion_in_contact, laws };
+            for j in 0..chunk.cutoff.len() {
                 let k = t * PARAMS_CHUNK + j;
-                if let Some(old) = previous.index_of(first[k], second[k]) {
-                    PairParams::copy(slots, j, &previous.params, old);
-                    continue;
-                }
-                // In id order, so that the parameters do not depend on which of the two the
-                // memory order put first when the pair entered the list: a run resumed from a
-                // frame (a fresh list) then repeats the original bit for bit.
-                let (a, b) = (first[k] as usize, second[k] as usize);
-                let (a, b) = if st.id[a] < st.id[b] { (a, b) } else { (b, a) };
-                let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
-                let inter = model
-                    .contact(ma, mb, st.radius[a], st.radius[b])
-                    .expect("every pair of the scene was given a stiffness when the model was built");
-                slots.0[j] = inter.adhesion.map_or(0.0, |l| l.cutoff);
-                slots.1[j] = inter.contact.stiffness;
-                slots.2[j] = inter.contact.damping;
-                slots.3[j] = inter.adhesion.map_or(0.0, |l| l.in_contact());
-                slots.4[j] = inter.adhesion;
+                let values = match previous.index_of(first[k], second[k]) {
+                    Some(old) => previous.params.values(old),
+                    None => fresh_values(st, model, first[k] as usize, second[k] as usize),
+                };
+                chunk.set(j, values);
             }
         });
         self.params = params;
@@ -383,6 +399,25 @@ impl NeighbourList {
 
     pub fn is_empty(&self) -> bool {
         self.first.is_empty()
+    }
+}
+
+/// The parameters of the pair of particles `a` and `b` as it enters the list.
+fn fresh_values(st: &State, model: &Model, a: usize, b: usize) -> PairValues {
+    // In id order, so that the parameters do not depend on which of the two the memory order
+    // put first when the pair entered the list: a run resumed from a frame (a fresh list) then
+    // repeats the original bit for bit.
+    let (a, b) = if st.id[a] < st.id[b] { (a, b) } else { (b, a) };
+    let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
+    let inter = model
+        .contact(ma, mb, st.radius[a], st.radius[b])
+        .expect("every pair of the scene was given a stiffness when the model was built");
+    PairValues {
+        cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
+        stiffness: inter.contact.stiffness,
+        damping: inter.contact.damping,
+        adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
+        law: inter.adhesion,
     }
 }
 
