@@ -9,7 +9,7 @@
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
 use crate::engine::integrate::{max_stable_step, mean_restitution_at_step};
-use crate::physics::adhesion::{Adhesion, cutoff_gap, secondary_minimum};
+use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
 use crate::physics::material::{Fluid, Material};
@@ -141,8 +141,13 @@ impl Model {
     pub fn new(scene: &Scene) -> Result<Model, ModelError> {
         let spec = &scene.spec;
         let n = scene.materials.len();
+        // Each unlike pair from its two materials in index order, so that the laws of a pair
+        // of particles give the same bits with the two either way round.
         let pairs: Vec<MaterialPair> = (0..n * n)
-            .map(|k| MaterialPair::new(&scene.materials[k / n], &scene.materials[k % n], &scene.fluid))
+            .map(|k| {
+                let (i, j) = ((k / n).min(k % n), (k / n).max(k % n));
+                MaterialPair::new(&scene.materials[i], &scene.materials[j], &scene.fluid)
+            })
             .collect();
         let rules = ContactRules {
             stiffness: spec
@@ -358,18 +363,81 @@ impl Model {
         -self.gravity * 4.0 / 3.0 * PI * r.powi(3) * (self.materials[m].density - rho_f)
     }
 
-    /// The interaction of particles of materials `mi`, `mj` and radii `ri`, `rj` [m].
+    /// The interaction of particles of materials `mi`, `mj` and radii `ri`, `rj` [m]: the
+    /// same bits with the two particles either way round (tested).
     pub fn contact(&self, mi: usize, mj: usize, ri: f64, rj: f64) -> Result<Interaction, NoStiffness> {
         let pair = self.pair(mi, mj);
         let m_eff = effective_mass(self.inertial_mass(mi, ri), self.inertial_mass(mj, rj));
         let adhesion =
-            self.terms.any().then(|| Adhesion::new(pair.surface_forces(ri, rj, self.terms), self.cutoff(mi, mj)));
+            self.terms.any().then(|| Adhesion::new(self.surface_forces(mi, mj, ri, rj), self.cutoff(mi, mj)));
         Ok(Interaction { adhesion, contact: self.rules.contact(pair, ri, rj, m_eff)?, effective_mass: m_eff })
+    }
+
+    /// The bare surface forces the scene applies (Eq 12) between particles of materials `mi`,
+    /// `mj` and radii `ri`, `rj` [m].
+    pub fn surface_forces(&self, mi: usize, mj: usize, ri: f64, rj: f64) -> SurfaceForces {
+        self.pair(mi, mj).surface_forces(ri, rj, self.terms)
+    }
+
+    /// The applied adhesion [N], attraction positive, between particles of materials `mi`,
+    /// `mj` and radii `ri`, `rj` [m] at a `gap` [m] between contact and their cutoff, given
+    /// the pair's `shift` F_adh(d_c) [N]: F_adh(gap) - F_adh(d_c) (Eq 12 shifted, PHYSICS.md
+    /// item 8), the bits of [`Model::contact`]'s law there. The force loop builds the law from
+    /// the two particles rather than keeping one per pair: a kept law is 80 bytes, and on the
+    /// adhesive bench bed its load for the few pairs between contact and cutoff took a tenth
+    /// of the force loop's profile samples, a cache miss.
+    pub fn adhesion_out_of_contact(&self, mi: usize, mj: usize, ri: f64, rj: f64, shift: f64, gap: f64) -> f64 {
+        self.surface_forces(mi, mj, ri, rj).adhesion(gap) - shift
     }
 
     /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
     /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
     pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {
         self.rules.contact(self.pair(m, m), r, r, self.inertial_mass(m, r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::GapLaw;
+
+    /// The paper's three materials: unlike pairs and unequal radii, both ways round.
+    #[test]
+    fn a_pairs_laws_give_the_same_bits_either_way_round() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml"));
+        let model = Model::new(&Scene::load(path).unwrap()).unwrap();
+        let n = model.materials.len();
+        assert!(n >= 3);
+        let mut checked = 0;
+        for mi in 0..n {
+            for mj in 0..n {
+                for (ri, rj) in [(0.81e-6, 7.4e-6), (2.3e-6, 1.1e-6), (3.0e-6, 3.0e-6)] {
+                    let (one, other) = (model.contact(mi, mj, ri, rj).unwrap(), model.contact(mj, mi, rj, ri).unwrap());
+                    assert_eq!(one.contact.stiffness.to_bits(), other.contact.stiffness.to_bits());
+                    assert_eq!(one.contact.damping.to_bits(), other.contact.damping.to_bits());
+                    let (law, mirrored) = (one.adhesion.unwrap(), other.adhesion.unwrap());
+                    assert_eq!(law.in_contact().to_bits(), mirrored.in_contact().to_bits());
+                    assert_eq!(law.cutoff.to_bits(), mirrored.cutoff.to_bits());
+                    for gap in [0.0, 0.3e-9, 2e-9, 0.5 * law.cutoff, 0.999 * law.cutoff] {
+                        let applied = law.adhesion(gap);
+                        assert_eq!(applied.to_bits(), mirrored.adhesion(gap).to_bits());
+                        // What the force loop evaluates between contact and cutoff.
+                        let shift = law.shift();
+                        assert_eq!(
+                            applied.to_bits(),
+                            model.adhesion_out_of_contact(mi, mj, ri, rj, shift, gap).to_bits()
+                        );
+                        assert_eq!(
+                            applied.to_bits(),
+                            model.adhesion_out_of_contact(mj, mi, rj, ri, shift, gap).to_bits()
+                        );
+                        assert!(applied != 0.0 && law.force(gap) == -applied);
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert_eq!(checked, 3 * n * n);
     }
 }

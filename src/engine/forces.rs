@@ -13,6 +13,7 @@
 use super::domain::Domain;
 use super::neighbours::NeighbourList;
 use super::state::{Kinematics, State};
+use crate::model::Model;
 use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -92,6 +93,7 @@ impl PairSink for Slots<'_> {
 #[inline(always)]
 fn for_each_pair_force(
     kin: &[Kinematics],
+    model: &Model,
     list: &NeighbourList,
     domain: &Domain,
     pairs: Range<usize>,
@@ -105,17 +107,18 @@ fn for_each_pair_force(
         // SAFETY: the CPU has AVX2, and every pair of the list indexes `kin` (the list was
         // built over these particles; checked once here).
         assert!(list.len() >= pairs.end && kin.len() >= list.particles());
+        let (m, l, d) = (model, list, domain);
         unsafe {
             match (list.is_adhesive(), list.has_uniform_contact()) {
-                (true, true) => avx2::pair_forces::<true, true>(kin, list, domain, batches, sink),
-                (true, false) => avx2::pair_forces::<true, false>(kin, list, domain, batches, sink),
-                (false, true) => avx2::pair_forces::<false, true>(kin, list, domain, batches, sink),
-                (false, false) => avx2::pair_forces::<false, false>(kin, list, domain, batches, sink),
+                (true, true) => avx2::pair_forces::<true, true>(kin, m, l, d, batches, sink),
+                (true, false) => avx2::pair_forces::<true, false>(kin, m, l, d, batches, sink),
+                (false, true) => avx2::pair_forces::<false, true>(kin, m, l, d, batches, sink),
+                (false, false) => avx2::pair_forces::<false, false>(kin, m, l, d, batches, sink),
             }
         }
     }
     for k in scalar_from..pairs.end {
-        sink.put(k, pair_force(kin, list, domain, k).extend(0.0));
+        sink.put(k, pair_force(kin, model, list, domain, k).extend(0.0));
     }
 }
 
@@ -124,7 +127,7 @@ fn for_each_pair_force(
 /// (held in contact, the shifted law between contact and cutoff), along the line of centres.
 /// [`avx2::pair_forces`] does the same operations, in the same order, on four pairs at once.
 #[inline(always)]
-pub fn pair_force(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
+pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
     let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
     let p = &list.params;
     let d = domain.separation(a.position(), b.position());
@@ -138,21 +141,51 @@ pub fn pair_force(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, k: 
     // Half the pairs of a dense bed touch: a select, not a branch.
     let mut repulsion = if gap < 0.0 { contact } else { 0.0 };
     if gap >= 0.0 && gap < p.cutoff[k] {
-        repulsion = adhesion_out_of_contact(list, k, gap, repulsion);
+        repulsion = -adhesion_out_of_contact(model, list, k, (a, b), gap);
     }
     let scale = -repulsion * inv_r;
     DVec3::new(d.x * scale, d.y * scale, d.z * scale)
 }
 
-/// The repulsion of pair `k` between contact and its cutoff: minus the shifted adhesion law.
-#[inline]
-fn adhesion_out_of_contact(list: &NeighbourList, k: usize, gap: f64, repulsion: f64) -> f64 {
-    list.params.laws[k].map_or(repulsion, |law| -law.adhesion(gap))
+/// The applied adhesion [N] of pair `k` of particles `a`, `b` at a `gap` [m] between contact
+/// and cutoff, from their kinematics records (radius and material), which are in cache, where
+/// the particles' other arrays are not.
+#[inline(always)]
+fn adhesion_out_of_contact(
+    model: &Model,
+    list: &NeighbourList,
+    k: usize,
+    (a, b): (&Kinematics, &Kinematics),
+    gap: f64,
+) -> f64 {
+    model.adhesion_out_of_contact(a.material(), b.material(), a.radius(), b.radius(), list.params.shift[k], gap)
+}
+
+/// `repulsion` of pairs `k..k + 4` with each lane of `mask` (between contact and cutoff, at
+/// `gap` [m]) replaced by minus the pair's adhesion. Out of line: few batches have such a
+/// pair, and the law's registers would otherwise crowd the loop's.
+#[inline(never)]
+fn out_of_contact_lanes(
+    kin: &[Kinematics],
+    model: &Model,
+    list: &NeighbourList,
+    k: usize,
+    mask: i32,
+    gap: [f64; 4],
+    mut repulsion: [f64; 4],
+) -> [f64; 4] {
+    for l in 0..4 {
+        if mask & (1 << l) != 0 {
+            let pair = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
+            repulsion[l] = -adhesion_out_of_contact(model, list, k + l, pair, gap[l]);
+        }
+    }
+    repulsion
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Domain, Kinematics, NeighbourList, PairSink, adhesion_out_of_contact};
+    use super::{Domain, Kinematics, Model, NeighbourList, PairSink, out_of_contact_lanes};
     use std::arch::x86_64::*;
     use std::ops::Range;
 
@@ -161,20 +194,22 @@ mod avx2 {
     /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
     /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
     /// adhesion, and its adhesion fields are not read; with `UNIFORM` every pair has the
-    /// stiffness and damping of pair 0, which are read once.
+    /// stiffness and damping of pair 0, which are read once, as is the cutoff where the list
+    /// has one for all pairs.
     ///
     /// # Safety
     /// The CPU must have AVX2, and every pair in range must index `kin`.
     #[target_feature(enable = "avx2")]
     pub unsafe fn pair_forces<const ADHESIVE: bool, const UNIFORM: bool>(
-        kin: &[Kinematics],
+        kinematics: &[Kinematics],
+        model: &Model,
         list: &NeighbourList,
         domain: &Domain,
         pairs: Range<usize>,
         sink: &mut impl PairSink,
     ) {
         debug_assert_eq!(pairs.len() % LANES, 0);
-        let kin = kin.as_ptr();
+        let kin = kinematics.as_ptr();
         let p = &list.params;
         let (size_x, size_y) = (_mm256_set1_pd(domain.size.x), _mm256_set1_pd(domain.size.y));
         let (half_x, half_y) = (_mm256_set1_pd(0.5 * domain.size.x), _mm256_set1_pd(0.5 * domain.size.y));
@@ -184,6 +219,9 @@ mod avx2 {
             (Some(&k), Some(&g)) if UNIFORM => (_mm256_set1_pd(k), _mm256_set1_pd(g)),
             _ => (zero, zero),
         };
+        // One material pair, one cutoff: an array fewer to stream through the cache.
+        let uniform_cutoff = list.has_uniform_cutoff();
+        let first_cutoff = _mm256_set1_pd(p.cutoff.first().copied().unwrap_or(0.0));
         // The fourth lane of a position is the radius: flipping its sign in the first
         // particle makes the difference of the records carry the sum of the radii.
         let radius_sign = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
@@ -225,16 +263,12 @@ mod avx2 {
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
             let mut repulsion = _mm256_and_pd(touching, contact);
             if ADHESIVE {
-                let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, load(&p.cutoff[k..])));
+                let cutoff = if uniform_cutoff { first_cutoff } else { load(&p.cutoff[k..]) };
+                let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, cutoff));
                 let mask = _mm256_movemask_pd(within_cutoff);
                 if mask != 0 {
-                    let (g, mut rep) = (store(gap), store(repulsion));
-                    for l in 0..LANES {
-                        if mask & (1 << l) != 0 {
-                            rep[l] = adhesion_out_of_contact(list, k + l, g[l], rep[l]);
-                        }
-                    }
-                    repulsion = load(&rep);
+                    let (g, r) = (store(gap), store(repulsion));
+                    repulsion = load(&out_of_contact_lanes(kinematics, model, list, k, mask, g, r));
                 }
             }
             let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, sign), inv_r);
@@ -292,22 +326,26 @@ mod avx2 {
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
 /// `integrate::kick_drift`), using `pair_slots` as scratch.
-pub fn add_pair_forces(state: &mut State, list: &NeighbourList, domain: &Domain, pair_slots: &mut Vec<DVec4>) {
+pub fn add_pair_forces(
+    state: &mut State,
+    model: &Model,
+    list: &NeighbourList,
+    domain: &Domain,
+    pair_slots: &mut Vec<DVec4>,
+) {
+    let kin = &state.kinematics;
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
         let mut sink = Scatter { force: &mut state.force, first: &list.first, second: &list.second };
-        for_each_pair_force(&state.kinematics, list, domain, 0..list.len(), &mut sink);
+        for_each_pair_force(kin, model, list, domain, 0..list.len(), &mut sink);
         return;
     }
     pair_slots.resize(list.len(), DVec4::ZERO);
-    {
-        let kin = &state.kinematics;
-        pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
-            let k0 = c * BLOCK;
-            let pairs = k0..k0 + block.len();
-            for_each_pair_force(kin, list, domain, pairs, &mut Slots { block, first_pair: k0 });
-        });
-    }
+    pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
+        let k0 = c * BLOCK;
+        let pairs = k0..k0 + block.len();
+        for_each_pair_force(kin, model, list, domain, pairs, &mut Slots { block, first_pair: k0 });
+    });
     let slots: &[DVec4] = pair_slots;
     state.force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
         let mut total = *f;
@@ -339,9 +377,10 @@ mod tests {
         let (mut touching, mut adhesive) = (0, 0);
         for (kin, domain) in [(&sim.state.kinematics, &sim.domain), (&shifted, &periodic)] {
             let mut vector = vec![DVec4::ZERO; list.len()];
-            for_each_pair_force(kin, list, domain, 0..list.len(), &mut Slots { block: &mut vector, first_pair: 0 });
+            let slots = &mut Slots { block: &mut vector, first_pair: 0 };
+            for_each_pair_force(kin, &sim.model, list, domain, 0..list.len(), slots);
             for (k, v) in vector.iter().enumerate() {
-                let scalar = pair_force(kin, list, domain, k).extend(0.0);
+                let scalar = pair_force(kin, &sim.model, list, domain, k).extend(0.0);
                 assert_eq!(v.to_array().map(f64::to_bits), scalar.to_array().map(f64::to_bits), "pair {k}");
                 let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
                 let gap = domain.separation(a.position(), b.position()).length() - a.position[3] - b.position[3];

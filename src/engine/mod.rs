@@ -48,7 +48,7 @@ impl Simulation {
         let mut sim = Simulation::assemble(scene, model, particles)?;
         sim.refresh();
         integrate::own_forces(&mut sim.state, &sim.domain);
-        forces::add_pair_forces(&mut sim.state, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
+        forces::add_pair_forces(&mut sim.state, &sim.model, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
         Ok(sim)
     }
 
@@ -88,8 +88,12 @@ impl Simulation {
             let id = st.id[i] as usize;
             st.velocity[i] = DVec3::from_array(frame.velocity[id]);
             st.force[i] = DVec3::from_array(frame.force[id]).extend(0.0);
-            st.kinematics[i] =
-                state::Kinematics::new(DVec3::from_array(frame.position[id]), st.radius[i], st.velocity[i]);
+            st.kinematics[i] = state::Kinematics::new(
+                DVec3::from_array(frame.position[id]),
+                st.radius[i],
+                st.material[i],
+                st.velocity[i],
+            );
         }
         sim.step = frame.step;
         sim.time = frame.time;
@@ -121,7 +125,7 @@ impl Simulation {
                 self.refresh();
             }
             let t2 = Instant::now();
-            forces::add_pair_forces(&mut self.state, &self.neighbours, &self.domain, &mut self.pair_slots);
+            forces::add_pair_forces(&mut self.state, &self.model, &self.neighbours, &self.domain, &mut self.pair_slots);
             let t3 = Instant::now();
             let st = &mut self.stage_times;
             st.integration += (t1 - t0).as_secs_f64();
@@ -171,7 +175,8 @@ impl Simulation {
                 let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
                 (p.stiffness[k] * -gap + p.damping[k] * approach, p.adhesion_in_contact[k])
             } else {
-                (0.0, list.params.laws[k].map_or(0.0, |l| l.adhesion(gap)))
+                let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
+                (0.0, self.model.adhesion_out_of_contact(ma, mb, st.radius[a], st.radius[b], p.shift[k], gap))
             };
             let (ia, ib) = (st.id[a], st.id[b]);
             out.push(Contact { a: ia.min(ib), b: ia.max(ib), gap, normal_force, adhesion });

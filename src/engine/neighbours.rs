@@ -7,7 +7,6 @@
 use super::domain::Domain;
 use super::state::{Kinematics, State};
 use crate::model::Model;
-use crate::physics::adhesion::Adhesion;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -29,8 +28,8 @@ pub struct PairParams {
     pub damping: Vec<f64>,
     /// Adhesive force held while in contact [N], attraction positive.
     pub adhesion_in_contact: Vec<f64>,
-    /// The adhesion law, evaluated only between contact and cutoff.
-    pub laws: Vec<Option<Adhesion>>,
+    /// F_adh(d_c) [N], subtracted from the law between contact and cutoff; zero without adhesion.
+    pub shift: Vec<f64>,
 }
 
 /// One pair's entries of [`PairParams`].
@@ -40,7 +39,7 @@ struct PairValues {
     stiffness: f64,
     damping: f64,
     adhesion_in_contact: f64,
-    law: Option<Adhesion>,
+    shift: f64,
 }
 
 impl PairParams {
@@ -50,7 +49,7 @@ impl PairParams {
             stiffness: self.stiffness[k],
             damping: self.damping[k],
             adhesion_in_contact: self.adhesion_in_contact[k],
-            law: self.laws[k],
+            shift: self.shift[k],
         }
     }
 
@@ -60,15 +59,15 @@ impl PairParams {
         self.stiffness.resize(len, 0.0);
         self.damping.resize(len, 0.0);
         self.adhesion_in_contact.resize(len, 0.0);
-        self.laws.resize(len, None);
+        self.shift.resize(len, 0.0);
     }
 
     fn bytes(&self) -> usize {
         8 * (self.cutoff.capacity()
             + self.stiffness.capacity()
             + self.damping.capacity()
-            + self.adhesion_in_contact.capacity())
-            + self.laws.capacity() * std::mem::size_of::<Option<Adhesion>>()
+            + self.adhesion_in_contact.capacity()
+            + self.shift.capacity())
     }
 }
 
@@ -78,7 +77,7 @@ struct ParamChunk<'a> {
     stiffness: &'a mut [f64],
     damping: &'a mut [f64],
     adhesion_in_contact: &'a mut [f64],
-    laws: &'a mut [Option<Adhesion>],
+    shift: &'a mut [f64],
 }
 
 impl ParamChunk<'_> {
@@ -87,7 +86,7 @@ impl ParamChunk<'_> {
         self.stiffness[j] = v.stiffness;
         self.damping[j] = v.damping;
         self.adhesion_in_contact[j] = v.adhesion_in_contact;
-        self.laws[j] = v.law;
+        self.shift[j] = v.shift;
     }
 }
 
@@ -132,6 +131,8 @@ pub struct NeighbourList {
     adhesive: bool,
     /// Whether every pair has the same stiffness and damping (a constant contact law).
     uniform_contact: bool,
+    /// Whether every pair has the same cutoff (one material, or none adhesive).
+    uniform_cutoff: bool,
 }
 
 impl NeighbourList {
@@ -317,15 +318,15 @@ impl NeighbourList {
         let mut params = std::mem::take(&mut self.spare);
         params.resize(self.first.len());
         let (first, second) = (&self.first, &self.second);
-        let PairParams { cutoff, stiffness, damping, adhesion_in_contact, laws } = &mut params;
+        let PairParams { cutoff, stiffness, damping, adhesion_in_contact, shift } = &mut params;
         let tasks = cutoff
             .par_chunks_mut(PARAMS_CHUNK)
             .zip(stiffness.par_chunks_mut(PARAMS_CHUNK))
             .zip(damping.par_chunks_mut(PARAMS_CHUNK))
             .zip(adhesion_in_contact.par_chunks_mut(PARAMS_CHUNK))
-            .zip(laws.par_chunks_mut(PARAMS_CHUNK));
-        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), adhesion_in_contact), laws))| {
-            let mut chunk = ParamChunk { cutoff, stiffness, damping, adhesion_in_contact, laws };
+            .zip(shift.par_chunks_mut(PARAMS_CHUNK));
+        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), adhesion_in_contact), shift))| {
+            let mut chunk = ParamChunk { cutoff, stiffness, damping, adhesion_in_contact, shift };
             for j in 0..chunk.cutoff.len() {
                 let k = t * PARAMS_CHUNK + j;
                 let values = match previous.index_of(first[k], second[k]) {
@@ -337,9 +338,10 @@ impl NeighbourList {
         });
         self.params = params;
         self.spare = previous.params;
-        self.adhesive = self.params.laws.iter().any(Option::is_some);
+        self.adhesive = model.terms.any() && !self.first.is_empty();
         let same = |v: &[f64]| v.iter().all(|x| x.to_bits() == v[0].to_bits());
         self.uniform_contact = same(&self.params.stiffness) && same(&self.params.damping);
+        self.uniform_cutoff = same(&self.params.cutoff);
 
         let mut count = vec![0u32; n + 1];
         for (&a, &b) in self.first.iter().zip(&self.second) {
@@ -377,6 +379,11 @@ impl NeighbourList {
         self.uniform_contact
     }
 
+    /// Whether every pair of the list has the cutoff of pair 0.
+    pub fn has_uniform_cutoff(&self) -> bool {
+        self.uniform_cutoff
+    }
+
     /// The number of particles the list was built over.
     pub fn particles(&self) -> usize {
         self.first_start.len().saturating_sub(1)
@@ -402,12 +409,11 @@ impl NeighbourList {
     }
 }
 
-/// The parameters of the pair of particles `a` and `b` as it enters the list.
+/// The parameters of the pair of particles `a` and `b` as it enters the list. The laws give
+/// the same bits with the two particles either way round ([`Model::contact`]), so these do
+/// not depend on which of the two the memory order put first: a run resumed from a frame (a
+/// fresh list) repeats the original bit for bit.
 fn fresh_values(st: &State, model: &Model, a: usize, b: usize) -> PairValues {
-    // In id order, so that the parameters do not depend on which of the two the memory order
-    // put first when the pair entered the list: a run resumed from a frame (a fresh list) then
-    // repeats the original bit for bit.
-    let (a, b) = if st.id[a] < st.id[b] { (a, b) } else { (b, a) };
     let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
     let inter = model
         .contact(ma, mb, st.radius[a], st.radius[b])
@@ -417,7 +423,7 @@ fn fresh_values(st: &State, model: &Model, a: usize, b: usize) -> PairValues {
         stiffness: inter.contact.stiffness,
         damping: inter.contact.damping,
         adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
-        law: inter.adhesion,
+        shift: inter.adhesion.map_or(0.0, |l| l.shift()),
     }
 }
 

@@ -13,15 +13,34 @@ pub struct Kinematics {
     /// Centre [m], then the radius [m].
     pub position: [f64; 4],
     /// The velocity the step will end with, predicted from the last force (v + f/m dt/2 after
-    /// the first kick) [m/s], then 0; damping and drag use it (see `integrate`).
+    /// the first kick) [m/s]; damping and drag use it (see `integrate`). Then the material
+    /// index (exact as an f64): the adhesion law between contact and cutoff takes both
+    /// materials from the two records the pair kernel has just loaded.
     pub predicted_velocity: [f64; 4],
 }
 
 impl Kinematics {
-    pub fn new(position: DVec3, radius: f64, predicted_velocity: DVec3) -> Self {
+    pub fn new(position: DVec3, radius: f64, material: u16, predicted_velocity: DVec3) -> Self {
         let p = position;
         let v = predicted_velocity;
-        Kinematics { position: [p.x, p.y, p.z, radius], predicted_velocity: [v.x, v.y, v.z, 0.0] }
+        Kinematics { position: [p.x, p.y, p.z, radius], predicted_velocity: [v.x, v.y, v.z, f64::from(material)] }
+    }
+
+    /// Radius [m].
+    #[inline(always)]
+    pub fn radius(&self) -> f64 {
+        self.position[3]
+    }
+
+    /// Material index.
+    #[inline(always)]
+    pub fn material(&self) -> usize {
+        let m = self.predicted_velocity[3];
+        debug_assert!(m == m.trunc() && (0.0..65536.0).contains(&m));
+        // SAFETY: the lane holds a u16 converted exactly ([`Kinematics::new`]); the checked
+        // `as` conversion costs the force loop's adhesion law between contact and cutoff about
+        // a tenth of its instructions.
+        unsafe { m.to_int_unchecked::<u32>() as usize }
     }
 
     /// Element by element: a whole record built on the stack and copied would be read back
@@ -79,7 +98,12 @@ impl State {
             let wall = model.wall_contact(p.material, p.radius)?;
             s.id.push(id as u32);
             s.velocity.push(DVec3::from_array(p.velocity));
-            s.kinematics.push(Kinematics::new(DVec3::from_array(p.position), p.radius, DVec3::from_array(p.velocity)));
+            s.kinematics.push(Kinematics::new(
+                DVec3::from_array(p.position),
+                p.radius,
+                p.material as u16,
+                DVec3::from_array(p.velocity),
+            ));
             s.force.push(DVec4::ZERO);
             s.radius.push(p.radius);
             s.material.push(p.material as u16);

@@ -58,6 +58,11 @@ impl Adhesion {
         -self.force(gap)
     }
 
+    /// F_adh(d_c) [N], subtracted between contact and cutoff.
+    pub fn shift(&self) -> f64 {
+        self.shift
+    }
+
     /// The force held while in contact, F_adh(0) - F_adh(d_c) [N], positive for attraction.
     pub fn in_contact(&self) -> f64 {
         self.bare.adhesion(0.0) - self.shift
