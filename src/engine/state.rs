@@ -37,9 +37,9 @@ impl Kinematics {
     pub fn material(&self) -> usize {
         let m = self.predicted_velocity[3];
         debug_assert!(m == m.trunc() && (0.0..65536.0).contains(&m));
-        // SAFETY: the lane holds a u16 converted exactly ([`Kinematics::new`]); the checked
-        // `as` conversion costs the force loop's adhesion law between contact and cutoff about
-        // a tenth of its instructions.
+        // SAFETY: the lane holds a u16 converted exactly ([`Kinematics::new`]). The saturating
+        // `as` conversion took 16 instructions a call (cachegrind), twice per evaluation of the
+        // adhesion law between contact and cutoff.
         unsafe { m.to_int_unchecked::<u32>() as usize }
     }
 
