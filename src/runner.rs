@@ -1,10 +1,13 @@
 //! The run loop: steps the simulation, hands frames to observers at their cadences, runs the
 //! watchdogs and the settling test, and always ends with a final frame and an end event.
 
+use crate::analysis::packing::profile;
+use crate::analysis::report::default_range;
+use crate::analysis::structure::analyse;
 use crate::engine::Simulation;
 use crate::engine::watchdog::{self, Alarm};
-use crate::frame::Frame;
-use crate::record::{EventKind, Observer, RunEvent, SharedStats, StatsBasis};
+use crate::frame::{Frame, Particles};
+use crate::record::{EventKind, FrameStats, Observer, RunEvent};
 use crate::scene::Scene;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -57,6 +60,28 @@ impl Cadence {
     }
 }
 
+pub fn frame_stats(
+    frame: &Frame,
+    particles: &Particles,
+    materials: usize,
+    box_size: [f64; 3],
+    levels: usize,
+) -> FrameStats {
+    let s = analyse(frame, particles);
+    let (z0, z1) = default_range(frame, particles);
+    FrameStats {
+        kinetic_energy: frame.kinetic_energy(particles),
+        max_speed: frame.max_speed(),
+        contacts: s.contacts,
+        mean_coordination: s.mean_coordination,
+        levels: if z1 > z0 {
+            profile(frame, particles, materials, box_size[0] * box_size[1], z0, z1, levels)
+        } else {
+            Vec::new()
+        },
+    }
+}
+
 /// Runs until `end_step`, an alarm, the settling test or `stop`.
 pub fn run(
     sim: &mut Simulation,
@@ -69,12 +94,8 @@ pub fn run(
 ) -> anyhow::Result<Outcome> {
     let cadence = Cadence::of(scene, sim.model.dt);
     let particles = sim.particles();
-    let basis = Arc::new(StatsBasis {
-        particles: particles.clone(),
-        materials: scene.materials.len(),
-        box_size: scene.box_size,
-        levels: scene.spec.output.levels,
-    });
+    let materials = scene.materials.len();
+    let levels = scene.spec.output.levels;
     let started = Instant::now();
     let first_step = sim.step;
     let recording_seconds = std::cell::Cell::new(0.0);
@@ -86,7 +107,7 @@ pub fn run(
      -> anyhow::Result<Arc<Frame>> {
         let t0 = Instant::now();
         let frame = Arc::new(sim.frame());
-        let stats = SharedStats::new(frame.clone(), basis.clone());
+        let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
         if to_archive {
             archive.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
             // A rebuild at every archived frame makes each frame an exact restart point.

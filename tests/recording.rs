@@ -4,7 +4,7 @@ mod common;
 
 use cemdem::frame::Frame;
 use cemdem::record::mcap_writer::McapRecorder;
-use cemdem::record::{Observer, RunEvent, SharedStats, reader};
+use cemdem::record::{FrameStats, Observer, RunEvent, reader};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -57,7 +57,7 @@ fn frames(path: &Path) -> Vec<Frame> {
 struct Capture(Arc<std::sync::Mutex<Vec<Arc<Frame>>>>);
 
 impl Observer for Capture {
-    fn frame(&mut self, frame: &Arc<Frame>, _: &SharedStats) -> anyhow::Result<()> {
+    fn frame(&mut self, frame: &Arc<Frame>, _: &FrameStats) -> anyhow::Result<()> {
         self.0.lock().unwrap().push(frame.clone());
         Ok(())
     }

@@ -6,7 +6,6 @@ use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
 use cemdem::record::reader::{self, Recording};
 use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, Sink};
-use cemdem::record::{FrameStats, StatsBasis};
 use rayon::prelude::*;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -309,7 +308,6 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
     for path in &args.recordings {
         let mut logged = false;
         let mut failure = None;
-        let mut basis = None;
         reader::read(path, |rec, frame| {
             if !logged {
                 if let Err(e) = rerun_stream::log_static(&rec_stream, &rec.particles, &rec.material_names, rec.box_size)
@@ -320,13 +318,13 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
                 logged = true;
             }
             if (rec.frames - 1) % every == 0 {
-                let basis = basis.get_or_insert_with(|| StatsBasis {
-                    particles: rec.particles.clone(),
-                    materials: rec.material_names.len(),
-                    box_size: rec.box_size,
-                    levels: args.levels,
-                });
-                let stats = FrameStats::of(&frame, basis);
+                let stats = cemdem::runner::frame_stats(
+                    &frame,
+                    &rec.particles,
+                    rec.material_names.len(),
+                    rec.box_size,
+                    args.levels,
+                );
                 if let Err(e) = rerun_stream::log_frame(&rec_stream, &frame, &stats, &rec.particles) {
                     failure = Some(e);
                     return ControlFlow::Break(());

@@ -2,7 +2,7 @@
 //! the disk. zstd chunks; protobuf messages with their schemas; simulation time as log time.
 
 use super::schema::{self, Contacts, Event, ParticleTable, Stats};
-use super::{Observer, RunEvent, RunHeader, SharedStats, point_cloud};
+use super::{FrameStats, Observer, RunEvent, RunHeader, point_cloud};
 use crate::frame::{Frame, Particles};
 use anyhow::{Context, Result, anyhow};
 use crossbeam_channel::{Receiver, Sender, bounded};
@@ -24,7 +24,7 @@ pub const TOPIC_EVENTS: &str = "/events";
 pub const METADATA_NAME: &str = "cemdem.run";
 
 enum Msg {
-    Frame(Arc<Frame>, SharedStats),
+    Frame(Arc<Frame>, FrameStats),
     Event(RunEvent),
 }
 
@@ -75,7 +75,7 @@ impl McapRecorder {
 }
 
 impl Observer for McapRecorder {
-    fn frame(&mut self, frame: &Arc<Frame>, stats: &SharedStats) -> Result<()> {
+    fn frame(&mut self, frame: &Arc<Frame>, stats: &FrameStats) -> Result<()> {
         self.send(Msg::Frame(frame.clone(), stats.clone()))
     }
 
@@ -189,7 +189,6 @@ impl Output {
                     adhesion_n: c.iter().map(|c| c.adhesion).collect(),
                 };
                 self.write(TOPIC_CONTACTS, t, &contacts.encode_to_vec())?;
-                let stats = stats.get();
                 let s = Stats {
                     step: frame.step,
                     time_s: frame.time,

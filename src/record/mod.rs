@@ -7,12 +7,10 @@ pub mod reader;
 pub mod rerun_stream;
 pub mod schema;
 
-use crate::analysis::packing::{Level, profile};
-use crate::analysis::report::default_range;
-use crate::analysis::structure::analyse;
+use crate::analysis::packing::Level;
 use crate::frame::{Frame, Particles};
 use std::collections::BTreeMap;
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 /// What an observer is told once, before the first frame.
 #[derive(Debug, Clone)]
@@ -58,60 +56,6 @@ pub struct FrameStats {
     pub levels: Vec<Level>,
 }
 
-/// What a frame's statistics are computed from besides the frame, fixed for a run.
-#[derive(Debug, Clone)]
-pub struct StatsBasis {
-    pub particles: Particles,
-    pub materials: usize,
-    /// Box size [m].
-    pub box_size: [f64; 3],
-    /// Height levels of the packing profile.
-    pub levels: usize,
-}
-
-impl FrameStats {
-    /// The statistics of `frame`: energy, contacts and the packing profile over `basis.levels`
-    /// levels from the floor to the top of the highest particle.
-    pub fn of(frame: &Frame, basis: &StatsBasis) -> FrameStats {
-        let particles = &basis.particles;
-        let s = analyse(frame, particles);
-        let (z0, z1) = default_range(frame, particles);
-        let area = basis.box_size[0] * basis.box_size[1];
-        FrameStats {
-            kinetic_energy: frame.kinetic_energy(particles),
-            max_speed: frame.max_speed(),
-            contacts: s.contacts,
-            mean_coordination: s.mean_coordination,
-            levels: if z1 > z0 {
-                profile(frame, particles, basis.materials, area, z0, z1, basis.levels)
-            } else {
-                Vec::new()
-            },
-        }
-    }
-}
-
-/// A frame's statistics, computed when an observer first asks for them, on that observer's
-/// thread, then shared with the others: the analysis of a frame (packing profile, contacts,
-/// clusters) runs beside the stepping instead of in it.
-#[derive(Debug, Clone)]
-pub struct SharedStats {
-    frame: Arc<Frame>,
-    basis: Arc<StatsBasis>,
-    value: Arc<OnceLock<FrameStats>>,
-}
-
-impl SharedStats {
-    pub fn new(frame: Arc<Frame>, basis: Arc<StatsBasis>) -> SharedStats {
-        SharedStats { frame, basis, value: Arc::new(OnceLock::new()) }
-    }
-
-    /// The statistics, computed on the first call (a concurrent first call waits for it).
-    pub fn get(&self) -> &FrameStats {
-        self.value.get_or_init(|| FrameStats::of(&self.frame, &self.basis))
-    }
-}
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EventKind {
     Started,
@@ -143,7 +87,7 @@ pub struct RunEvent {
 }
 
 pub trait Observer: Send {
-    fn frame(&mut self, frame: &Arc<Frame>, stats: &SharedStats) -> anyhow::Result<()>;
+    fn frame(&mut self, frame: &Arc<Frame>, stats: &FrameStats) -> anyhow::Result<()>;
     fn event(&mut self, event: &RunEvent) -> anyhow::Result<()>;
     /// Flushes and closes; the observer is done afterwards.
     fn finish(&mut self) -> anyhow::Result<()>;

@@ -5,7 +5,7 @@
 //! Logging runs on its own thread behind a queue of two frames; a frame that finds the queue
 //! full is dropped, so a slow or absent viewer never stalls the simulation.
 
-use super::{FrameStats, Observer, RunEvent, RunHeader, SharedStats};
+use super::{FrameStats, Observer, RunEvent, RunHeader};
 use crate::frame::{Frame, Particles};
 use anyhow::{Context, Result};
 use crossbeam_channel::{Sender, TrySendError, bounded};
@@ -52,7 +52,7 @@ pub fn open(sink: &Sink) -> Result<RecordingStream> {
 }
 
 enum Msg {
-    Frame(Arc<Frame>, SharedStats),
+    Frame(Arc<Frame>, FrameStats),
     Event(RunEvent),
 }
 
@@ -70,7 +70,7 @@ impl RerunStream {
         let handle = std::thread::Builder::new().name("rerun-stream".into()).spawn(move || {
             for msg in rx {
                 match msg {
-                    Msg::Frame(f, s) => log_frame(&rec, &f, s.get(), &particles)?,
+                    Msg::Frame(f, s) => log_frame(&rec, &f, &s, &particles)?,
                     Msg::Event(e) => {
                         rec.set_time_sequence("step", e.step as i64);
                         rec.set_duration_secs("sim_time", e.time);
@@ -96,7 +96,7 @@ impl RerunStream {
 }
 
 impl Observer for RerunStream {
-    fn frame(&mut self, frame: &Arc<Frame>, stats: &SharedStats) -> Result<()> {
+    fn frame(&mut self, frame: &Arc<Frame>, stats: &FrameStats) -> Result<()> {
         self.offer(Msg::Frame(frame.clone(), stats.clone()));
         Ok(())
     }
