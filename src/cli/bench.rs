@@ -198,9 +198,15 @@ pub fn main(args: Args) -> Result<ExitCode> {
     }
     let end = sim.step + args.steps;
     let outcome = pool.install(|| runner::run(&mut sim, &scene, end, &mut archive, &mut [], &stop, &mut |_| {}))?;
+    // The recorder encodes and writes frames on its own thread: the timing ends when it has
+    // caught up, and the wait counts as recording.
+    let finishing = std::time::Instant::now();
     for o in &mut archive {
         o.finish()?;
     }
+    let waited = finishing.elapsed().as_secs_f64();
+    let wall_seconds = outcome.wall_seconds + waited;
+    let recording_seconds = outcome.recording_seconds + waited;
     if let runner::End::Alarm(a) = &outcome.end {
         anyhow::bail!("the benchmark run stopped early: {a}");
     }
@@ -230,14 +236,14 @@ pub fn main(args: Args) -> Result<ExitCode> {
         "steps": outcome.steps,
         "threads": args.threads,
         "recording": !args.no_record,
-        "wall_time_s": outcome.wall_seconds,
-        "particle_steps_per_s": n * steps / outcome.wall_seconds,
+        "wall_time_s": wall_seconds,
+        "particle_steps_per_s": n * steps / wall_seconds,
         "us_per_step": {
             "neighbours": per_step_us(t.neighbours),
             "forces": per_step_us(t.forces),
             "integration": per_step_us(t.integration),
-            "recording": per_step_us(outcome.recording_seconds),
-            "total": per_step_us(outcome.wall_seconds),
+            "recording": per_step_us(recording_seconds),
+            "total": per_step_us(wall_seconds),
         },
         "warmup_steps": args.warmup,
         "neighbour_builds": sim.neighbours.builds - builds_before,
@@ -264,16 +270,16 @@ pub fn main(args: Args) -> Result<ExitCode> {
         );
         println!(
             "  throughput        {:.4e} particle-steps/s ({:.1} steps/s)",
-            n * steps / outcome.wall_seconds,
-            steps / outcome.wall_seconds
+            n * steps / wall_seconds,
+            steps / wall_seconds
         );
         println!(
             "  per step          neighbours {:.2} us, forces {:.2} us, integration {:.2} us, recording {:.2} us; total {:.2} us",
             per_step_us(t.neighbours),
             per_step_us(t.forces),
             per_step_us(t.integration),
-            per_step_us(outcome.recording_seconds),
-            per_step_us(outcome.wall_seconds)
+            per_step_us(recording_seconds),
+            per_step_us(wall_seconds)
         );
         println!(
             "  neighbour list    {} builds, {:.2} pairs per particle: {:.2} touching, {:.2} between contact and cutoff",

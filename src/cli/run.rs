@@ -135,7 +135,14 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let outcome =
         pool.install(|| runner::run(&mut sim, &scene, end_step, &mut archive, &mut live, &STOP, &mut on_progress));
     bar.finish_and_clear();
-    for o in archive.iter_mut().chain(live.iter_mut()) {
+    // The recorder encodes and writes frames on its own thread: the run's wall time ends when
+    // it has caught up.
+    let finishing = std::time::Instant::now();
+    for o in archive.iter_mut() {
+        o.finish()?;
+    }
+    let wall_seconds = outcome.as_ref().map_or(0.0, |o| o.wall_seconds) + finishing.elapsed().as_secs_f64();
+    for o in live.iter_mut() {
         o.finish()?;
     }
     let outcome = outcome?;
@@ -149,7 +156,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         scene.box_size,
         &Options { levels: scene.spec.output.levels, z_min: None, z_max: None },
     );
-    let pps = outcome.steps as f64 * particles.len() as f64 / outcome.wall_seconds.max(1e-12);
+    let pps = outcome.steps as f64 * particles.len() as f64 / wall_seconds.max(1e-12);
     let end = match &outcome.end {
         End::Finished => "finished".to_string(),
         End::Settled => "settled".to_string(),
@@ -164,7 +171,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "final_step": sim.step,
             "dt_s": dt,
             "sim_time_s": sim.time,
-            "wall_time_s": outcome.wall_seconds,
+            "wall_time_s": wall_seconds,
             "particle_steps_per_s": pps,
             "threads": threads,
             "particles": particles.len(),
@@ -182,7 +189,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("run {end}: {}", scene.name);
         println!("  steps            {} (to step {}), dt = {:.4e} s", outcome.steps, sim.step, dt);
         println!("  simulated time   {:.6e} s", sim.time);
-        println!("  wall time        {:.3} s on {threads} thread(s)", outcome.wall_seconds);
+        println!("  wall time        {:.3} s on {threads} thread(s)", wall_seconds);
         println!("  throughput       {:.3e} particle-steps/s", pps);
         println!("  particles        {}", particles.len());
         println!(
