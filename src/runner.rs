@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Steps between watchdog and settling checks.
-const CHECK_EVERY: u64 = 100;
+pub const CHECK_EVERY: u64 = 100;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum End {

@@ -300,6 +300,36 @@ fn the_parallel_force_path_matches_the_serial_one_bit_for_bit() {
     assert_eq!(one, run(2));
 }
 
+/// `cemdem bench A --against B` takes turns between the two runs, one frame interval at a
+/// time: each side does all its steps, ends in the state its run alone ends in, and the ratio
+/// is that of the two times per step.
+#[test]
+fn bench_against_takes_turns_without_changing_either_run() {
+    let config = |name: &str| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs").join(name);
+    let (adhesive, plain) = (config("bench-lammps-bed-adhesive.toml"), config("bench-lammps-bed.toml"));
+    let bench = |args: &[&std::ffi::OsStr]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem"))
+            .arg("bench")
+            .args(args)
+            .args(["--steps", "2500", "--json"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let paired = bench(&[adhesive.as_os_str(), "--against".as_ref(), plain.as_os_str()]);
+    let (a, b) = (&paired["scene"], &paired["against"]);
+    assert_eq!((a["steps"].as_u64(), b["steps"].as_u64()), (Some(2500), Some(2500)));
+    // Frames every 1,000 steps or so: the turn changes before each.
+    assert!(paired["slices"].as_u64().unwrap() >= 3, "{paired}");
+    let per_step = |r: &serde_json::Value| r["us_per_step"]["total"].as_f64().unwrap();
+    let ratio = paired["ratio_of_totals"].as_f64().unwrap();
+    assert!((ratio - per_step(a) / per_step(b)).abs() < 1e-9 * ratio);
+    let alone = |scene: &std::path::Path| bench(&[scene.as_os_str()])["kinetic_energy_j"].as_f64().unwrap();
+    assert_eq!(a["kinetic_energy_j"].as_f64().unwrap().to_bits(), alone(&adhesive).to_bits());
+    assert_eq!(b["kinetic_energy_j"].as_f64().unwrap().to_bits(), alone(&plain).to_bits());
+}
+
 #[test]
 fn overrides_set_and_remove_scene_values_and_name_bad_keys() {
     let path =

@@ -13,7 +13,9 @@ use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex};
+use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -46,7 +48,13 @@ pub struct Args {
     /// the scene's time options (safety factor, mass scale, Stokes time floor).
     #[arg(long, conflicts_with = "laws")]
     overlap_history: bool,
-    /// Override a scene value, as for `cemdem run`: KEY=VALUE, repeatable.
+    /// A second scene to time in the same run, taking turns with the first one frame interval
+    /// at a time (each side's warm-up and steps as given), and the ratio of their times per
+    /// step: on a busy machine the two then see the same load.
+    #[arg(long, value_name = "SCENE", conflicts_with_all = ["laws", "overlap_history", "dump"])]
+    against: Option<PathBuf>,
+    /// Override a value of SCENE (not of the `--against` scene), as for `cemdem run`:
+    /// KEY=VALUE, repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     overrides: Vec<String>,
 }
@@ -177,38 +185,219 @@ pub fn main(args: Args) -> Result<ExitCode> {
     if args.overlap_history {
         return overlap_history_error(&scene, &model, args.json);
     }
+    let Some(against) = &args.against else {
+        let report = measure(&args, &scene, model, None)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&report.json)?);
+        } else {
+            print!("{}", report.text);
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
+    let base = Scene::load_with(against, &[])?;
+    let base_model = Model::new(&base)?;
+    let baton = Baton::default();
+    let (report, base_report) = std::thread::scope(|s| {
+        let (args, baton) = (&args, &baton);
+        let first = s.spawn(move || measure(args, &scene, model, Some(Turn::new(baton, 0))));
+        let second = s.spawn(move || measure(args, &base, base_model, Some(Turn::new(baton, 1))));
+        let join = |h: std::thread::ScopedJoinHandle<'_, Result<Report>>| {
+            h.join().map_err(|_| anyhow::anyhow!("a benchmark thread panicked"))?
+        };
+        let (a, b) = (join(first), join(second));
+        Ok::<_, anyhow::Error>((a?, b?))
+    })?;
+    // Slice i of one side ran just before slice i of the other.
+    let ratios: Vec<f64> = report.slices.iter().zip(&base_report.slices).map(|(a, b)| a / b).collect();
+    let total_ratio = report.us_per_step / base_report.us_per_step;
+    let quartiles = quartiles(&ratios);
+    if args.json {
+        let out = json!({
+            "scene": report.json,
+            "against": base_report.json,
+            "ratio_of_totals": total_ratio,
+            "slices": ratios.len(),
+            "slice_ratio_quartiles": quartiles,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        print!("{}{}", report.text, base_report.text);
+        println!(
+            "{} against {}: {total_ratio:.3} times the time per step; per pair of adjacent slices {:.3} (quartiles {:.3}-{:.3}, {} slices)",
+            report.name,
+            base_report.name,
+            quartiles[1],
+            quartiles[0],
+            quartiles[2],
+            ratios.len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The lower quartile, median and upper quartile of `v` (linear interpolation).
+fn quartiles(v: &[f64]) -> [f64; 3] {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if v.is_empty() {
+            return f64::NAN;
+        }
+        let x = q * (v.len() - 1) as f64;
+        let (i, f) = (x.floor() as usize, x.fract());
+        v[i] + f * (v.get(i + 1).unwrap_or(&v[i]) - v[i])
+    };
+    [at(0.25), at(0.5), at(0.75)]
+}
+
+/// Whose turn it is to run, when two benchmarks share the machine by taking turns (`--against`).
+#[derive(Default)]
+struct Baton {
+    turn: Mutex<usize>,
+    changed: Condvar,
+    done: [AtomicBool; 2],
+}
+
+/// One side's hold on the [`Baton`] and the wall time it has held it for.
+struct Turn<'a> {
+    baton: &'a Baton,
+    me: usize,
+    since: Instant,
+    /// The step the slice began at.
+    since_step: u64,
+    /// Wall time per step of each timed slice [s].
+    slices: Vec<f64>,
+}
+
+impl<'a> Turn<'a> {
+    fn new(baton: &'a Baton, me: usize) -> Self {
+        Turn { baton, me, since: Instant::now(), since_step: 0, slices: Vec::new() }
+    }
+
+    /// Blocks until this side may run (or the other has finished), then starts the clock at
+    /// `step`.
+    fn take(&mut self, step: u64) {
+        let mut turn = self.baton.turn.lock().unwrap_or_else(|e| e.into_inner());
+        while *turn != self.me && !self.baton.done[1 - self.me].load(Ordering::Acquire) {
+            turn = self.baton.changed.wait(turn).unwrap_or_else(|e| e.into_inner());
+        }
+        self.start_clock(step);
+    }
+
+    fn start_clock(&mut self, step: u64) {
+        (self.since, self.since_step) = (Instant::now(), step);
+    }
+
+    /// Ends a timed slice at `step`; returns its wall time [s].
+    fn end_slice(&mut self, step: u64) -> f64 {
+        let seconds = self.since.elapsed().as_secs_f64();
+        self.slices.push(seconds / step.saturating_sub(self.since_step).max(1) as f64);
+        seconds
+    }
+
+    fn hand_over(&self) {
+        *self.baton.turn.lock().unwrap_or_else(|e| e.into_inner()) = 1 - self.me;
+        self.baton.changed.notify_all();
+    }
+
+    /// Ends a timed slice at `step` and gives the machine to the other side; returns the
+    /// slice's wall time [s].
+    fn give(&mut self, step: u64) -> f64 {
+        let seconds = self.end_slice(step);
+        self.hand_over();
+        seconds
+    }
+
+    /// Gives the machine to the other side for good, whatever the outcome of this side.
+    fn finish(&self) {
+        self.baton.done[self.me].store(true, Ordering::Release);
+        self.hand_over();
+    }
+}
+
+/// One scene's measurement: the JSON report, its text, the time per step [us] and the wall
+/// time per step of each timed slice [s] (with `--against`).
+struct Report {
+    name: String,
+    json: serde_json::Value,
+    text: String,
+    us_per_step: f64,
+    slices: Vec<f64>,
+}
+
+/// Runs and times `scene`. With a `turn`, the warm-up and the timing run only while this side
+/// holds the baton, which it gives up just before each recorded frame after the first: the
+/// timed slices are one frame interval long, and the writer thread's work on a frame falls in
+/// the slice of the side that made it.
+fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>) -> Result<Report> {
+    let result = measure_turns(args, scene, model, turn.as_mut());
+    if let Some(t) = &turn {
+        t.finish();
+    }
+    let mut report = result?;
+    if let Some(t) = turn {
+        report.slices = t.slices;
+    }
+    Ok(report)
+}
+
+fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut Turn<'_>>) -> Result<Report> {
+    if let Some(t) = turn.as_deref_mut() {
+        t.take(0);
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
-    let seeded = insert(&scene)?;
-    let mut sim = pool.install(|| Simulation::new(&scene, model, &seeded))?;
+    let seeded = insert(scene)?;
+    let mut sim = pool.install(|| Simulation::new(scene, model, &seeded))?;
     let stop = AtomicBool::new(false);
     if args.warmup > 0 {
         let end = sim.step + args.warmup;
-        let warm = pool.install(|| runner::run(&mut sim, &scene, end, &mut [], &mut [], &stop, &mut |_| {}))?;
+        let warm = pool.install(|| runner::run(&mut sim, scene, end, &mut [], &mut [], &stop, &mut |_| {}))?;
         if let runner::End::Alarm(a) = &warm.end {
-            anyhow::bail!("the warm-up stopped early: {a}");
+            anyhow::bail!("{}: the warm-up stopped early: {a}", scene.name);
         }
         sim.stage_times = Default::default();
     }
     let builds_before = sim.neighbours.builds;
-    let out = std::env::temp_dir().join(format!("cemdem-bench-{}.mcap", std::process::id()));
+    let side = turn.as_deref().map_or(String::new(), |t| format!("-{}", t.me));
+    let out = std::env::temp_dir().join(format!("cemdem-bench-{}{side}.mcap", std::process::id()));
     let mut archive: Vec<Box<dyn Observer>> = Vec::new();
     if !args.no_record {
-        let header = RunHeader::new(&scene, sim.particles());
+        let header = RunHeader::new(scene, sim.particles());
         archive.push(Box::new(McapRecorder::create(&out, &header)?));
     }
+    let frame_every = runner::Cadence::of(scene, sim.model.dt).frame_every;
+    // The checks just before a frame, or every check where frames come as often.
+    let hands_over = |step: u64| {
+        let to_frame = frame_every - step % frame_every;
+        frame_every <= runner::CHECK_EVERY || (to_frame < frame_every && to_frame <= runner::CHECK_EVERY)
+    };
     let end = sim.step + args.steps;
-    let outcome = pool.install(|| runner::run(&mut sim, &scene, end, &mut archive, &mut [], &stop, &mut |_| {}))?;
+    if let Some(t) = turn.as_deref_mut() {
+        t.start_clock(sim.step);
+    }
+    let mut held = 0.0;
+    let outcome = pool.install(|| {
+        runner::run(&mut sim, scene, end, &mut archive, &mut [], &stop, &mut |p| {
+            if let Some(t) = turn.as_deref_mut().filter(|_| p.step < end && hands_over(p.step)) {
+                held += t.give(p.step);
+                t.take(p.step);
+            }
+        })
+    })?;
     // The recorder encodes and writes frames on its own thread: the timing ends when it has
     // caught up, and the wait counts as recording.
-    let finishing = std::time::Instant::now();
+    let finishing = Instant::now();
     for o in &mut archive {
         o.finish()?;
     }
     let waited = finishing.elapsed().as_secs_f64();
-    let wall_seconds = outcome.wall_seconds + waited;
+    let wall_seconds = match turn {
+        Some(t) => held + t.end_slice(sim.step),
+        None => outcome.wall_seconds + waited,
+    };
     let recording_seconds = outcome.recording_seconds + waited;
     if let runner::End::Alarm(a) = &outcome.end {
-        anyhow::bail!("the benchmark run stopped early: {a}");
+        anyhow::bail!("{}: the benchmark run stopped early: {a}", scene.name);
     }
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
     let _ = std::fs::remove_file(&out);
@@ -216,7 +405,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let steps = outcome.steps as f64;
     let t = sim.stage_times;
     let per_step_us = |s: f64| 1e6 * s / steps;
-    let frames = 1 + outcome.steps / runner::Cadence::of(&scene, sim.model.dt).frame_every;
+    let frames = 1 + outcome.steps / frame_every;
     let final_frame = &outcome.final_frame;
     if let Some(path) = &args.dump {
         let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
@@ -230,7 +419,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let contacts = sim.contacts();
     let touching = contacts.iter().filter(|c| c.gap < 0.0).count();
     let within_cutoff = contacts.len() - touching;
-    let report = json!({
+    let kinetic_energy = final_frame.kinetic_energy(&sim.particles());
+    let json = json!({
         "scene": scene.name,
         "particles": sim.state.len(),
         "steps": outcome.steps,
@@ -254,47 +444,50 @@ pub fn main(args: Args) -> Result<ExitCode> {
         "peak_rss_bytes_per_particle": peak_rss().map(|b| b as f64 / n),
         "recording_bytes": bytes,
         "recording_bytes_per_frame": bytes as f64 / frames as f64,
-        "kinetic_energy_j": final_frame.kinetic_energy(&sim.particles()),
+        "kinetic_energy_j": kinetic_energy,
     });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        println!(
-            "bench {}: {} particles, {} steps{} on {} thread(s){}",
-            scene.name,
-            sim.state.len(),
-            outcome.steps,
-            if args.warmup > 0 { format!(" after {} untimed", args.warmup) } else { String::new() },
-            args.threads,
-            if args.no_record { ", no recording" } else { "" }
-        );
-        println!(
-            "  throughput        {:.4e} particle-steps/s ({:.1} steps/s)",
-            n * steps / wall_seconds,
-            steps / wall_seconds
-        );
-        println!(
-            "  per step          neighbours {:.2} us, forces {:.2} us, integration {:.2} us, recording {:.2} us; total {:.2} us",
-            per_step_us(t.neighbours),
-            per_step_us(t.forces),
-            per_step_us(t.integration),
-            per_step_us(recording_seconds),
-            per_step_us(wall_seconds)
-        );
-        println!(
-            "  neighbour list    {} builds, {:.2} pairs per particle: {:.2} touching, {:.2} between contact and cutoff",
-            sim.neighbours.builds - builds_before,
-            sim.neighbours.len() as f64 / n,
-            touching as f64 / n,
-            within_cutoff as f64 / n
-        );
-        println!(
-            "  memory            {:.0} engine bytes per particle; peak RSS {:.0} bytes per particle",
-            sim.memory_bytes() as f64 / n,
-            peak_rss().map_or(f64::NAN, |b| b as f64 / n)
-        );
-        println!("  recording         {} bytes, {:.0} per frame", bytes, bytes as f64 / frames as f64);
-        println!("  kinetic energy    {:.6e} J", final_frame.kinetic_energy(&sim.particles()));
-    }
-    Ok(ExitCode::SUCCESS)
+    let mut text = String::new();
+    use std::fmt::Write as _;
+    writeln!(
+        text,
+        "bench {}: {} particles, {} steps{} on {} thread(s){}",
+        scene.name,
+        sim.state.len(),
+        outcome.steps,
+        if args.warmup > 0 { format!(" after {} untimed", args.warmup) } else { String::new() },
+        args.threads,
+        if args.no_record { ", no recording" } else { "" }
+    )?;
+    writeln!(
+        text,
+        "  throughput        {:.4e} particle-steps/s ({:.1} steps/s)",
+        n * steps / wall_seconds,
+        steps / wall_seconds
+    )?;
+    writeln!(
+        text,
+        "  per step          neighbours {:.2} us, forces {:.2} us, integration {:.2} us, recording {:.2} us; total {:.2} us",
+        per_step_us(t.neighbours),
+        per_step_us(t.forces),
+        per_step_us(t.integration),
+        per_step_us(recording_seconds),
+        per_step_us(wall_seconds)
+    )?;
+    writeln!(
+        text,
+        "  neighbour list    {} builds, {:.2} pairs per particle: {:.2} touching, {:.2} between contact and cutoff",
+        sim.neighbours.builds - builds_before,
+        sim.neighbours.len() as f64 / n,
+        touching as f64 / n,
+        within_cutoff as f64 / n
+    )?;
+    writeln!(
+        text,
+        "  memory            {:.0} engine bytes per particle; peak RSS {:.0} bytes per particle",
+        sim.memory_bytes() as f64 / n,
+        peak_rss().map_or(f64::NAN, |b| b as f64 / n)
+    )?;
+    writeln!(text, "  recording         {} bytes, {:.0} per frame", bytes, bytes as f64 / frames as f64)?;
+    writeln!(text, "  kinetic energy    {kinetic_energy:.6e} J")?;
+    Ok(Report { name: scene.name.clone(), json, text, us_per_step: per_step_us(wall_seconds), slices: Vec::new() })
 }

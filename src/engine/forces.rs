@@ -109,7 +109,7 @@ fn for_each_pair_force(
         assert!(list.len() >= pairs.end && kin.len() >= list.particles());
         let (m, l, d) = (model, list, domain);
         unsafe {
-            match (list.is_adhesive(), list.has_uniform_contact()) {
+            match (list.is_adhesive(), list.uniform_contact().is_some()) {
                 (true, true) => avx2::pair_forces::<true, true>(kin, m, l, d, batches, sink),
                 (true, false) => avx2::pair_forces::<true, false>(kin, m, l, d, batches, sink),
                 (false, true) => avx2::pair_forces::<false, true>(kin, m, l, d, batches, sink),
@@ -137,7 +137,8 @@ pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domai
     // One division serves the normal and the speed.
     let inv_r = 1.0 / r;
     let approach = (u.x * d.x + u.y * d.y + u.z * d.z) * inv_r;
-    let contact = p.stiffness[k] * -gap + p.damping[k] * approach - p.adhesion_in_contact[k];
+    let (stiffness, damping) = list.contact_law(k);
+    let contact = stiffness * -gap + damping * approach - f64::from(p.adhesion_in_contact[k]);
     // Half the pairs of a dense bed touch: a select, not a branch.
     let mut repulsion = if gap < 0.0 { contact } else { 0.0 };
     if gap >= 0.0 && gap < p.cutoff[k] {
@@ -194,7 +195,7 @@ mod avx2 {
     /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
     /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
     /// adhesion, and its adhesion fields are not read; with `UNIFORM` every pair has the
-    /// stiffness and damping of pair 0, which are read once, as is the cutoff where the list
+    /// list's one stiffness and damping, which are read once, as is the cutoff where the list
     /// has one for all pairs.
     ///
     /// # Safety
@@ -215,8 +216,8 @@ mod avx2 {
         let (half_x, half_y) = (_mm256_set1_pd(0.5 * domain.size.x), _mm256_set1_pd(0.5 * domain.size.y));
         let zero = _mm256_setzero_pd();
         let sign = _mm256_set1_pd(-0.0);
-        let (uniform_stiffness, uniform_damping) = match (p.stiffness.first(), p.damping.first()) {
-            (Some(&k), Some(&g)) if UNIFORM => (_mm256_set1_pd(k), _mm256_set1_pd(g)),
+        let (uniform_stiffness, uniform_damping) = match list.uniform_contact() {
+            Some((k, g)) if UNIFORM => (_mm256_set1_pd(k), _mm256_set1_pd(g)),
             _ => (zero, zero),
         };
         // One material pair, one cutoff: an array fewer to stream through the cache.
@@ -254,12 +255,12 @@ mod avx2 {
             let (stiffness, damping) = if UNIFORM {
                 (uniform_stiffness, uniform_damping)
             } else {
-                (load(&p.stiffness[k..]), load(&p.damping[k..]))
+                (widen(&p.stiffness[k..]), widen(&p.damping[k..]))
             };
             let spring_dashpot =
                 _mm256_add_pd(_mm256_mul_pd(stiffness, _mm256_xor_pd(gap, sign)), _mm256_mul_pd(damping, approach));
             let contact =
-                _mm256_sub_pd(spring_dashpot, if ADHESIVE { load(&p.adhesion_in_contact[k..]) } else { zero });
+                _mm256_sub_pd(spring_dashpot, if ADHESIVE { widen(&p.adhesion_in_contact[k..]) } else { zero });
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
             let mut repulsion = _mm256_and_pd(touching, contact);
             if ADHESIVE {
@@ -286,6 +287,14 @@ mod avx2 {
         assert!(v.len() >= LANES);
         // SAFETY: `v` holds at least four f64; AVX2 is enabled where this is inlined.
         unsafe { _mm256_loadu_pd(v.as_ptr()) }
+    }
+
+    /// Four f32 from the start of `v`, widened (exactly) to f64.
+    #[inline(always)]
+    fn widen(v: &[f32]) -> __m256d {
+        assert!(v.len() >= LANES);
+        // SAFETY: `v` holds at least four f32; AVX2 is enabled where this is inlined.
+        unsafe { _mm256_cvtps_pd(_mm_loadu_ps(v.as_ptr())) }
     }
 
     #[inline(always)]

@@ -173,7 +173,8 @@ impl Simulation {
             }
             let (normal_force, adhesion) = if gap < 0.0 {
                 let approach = (st.velocity[a] - st.velocity[b]).dot(d / r);
-                (p.stiffness[k] * -gap + p.damping[k] * approach, p.adhesion_in_contact[k])
+                let (stiffness, damping) = list.contact_law(k);
+                (stiffness * -gap + damping * approach, f64::from(p.adhesion_in_contact[k]))
             } else {
                 let (ma, mb) = (st.material[a] as usize, st.material[b] as usize);
                 (0.0, self.model.adhesion_out_of_contact(ma, mb, st.radius[a], st.radius[b], p.shift[k], gap))

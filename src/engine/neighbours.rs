@@ -3,10 +3,16 @@
 //! moved the skin. Each rebuild also sorts the particles by cell (then id), so that neighbours
 //! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the
 //! damping and the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
+//!
+//! Those three are kept in f32, rounded once when the pair enters the list (a relative 6e-8,
+//! far below what the material data are known to), and widened exactly where they are used:
+//! in f64 the adhesive bench bed's step touched more than a 2 MiB L2 holds, and every pass
+//! over it missed that cache. A constant contact law is kept once, in f64.
 
 use super::domain::Domain;
 use super::state::{Kinematics, State};
 use crate::model::Model;
+use crate::physics::pair::{DampingRule, StiffnessRule};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -22,12 +28,12 @@ const PARAMS_CHUNK: usize = 1024;
 pub struct PairParams {
     /// Adhesion cutoff gap [m]; zero without adhesion.
     pub cutoff: Vec<f64>,
-    /// Contact stiffness [N/m].
-    pub stiffness: Vec<f64>,
-    /// Contact damping [kg/s].
-    pub damping: Vec<f64>,
-    /// Adhesive force held while in contact [N], attraction positive.
-    pub adhesion_in_contact: Vec<f64>,
+    /// Contact stiffness [N/m], rounded to f32 (see the module's header).
+    pub stiffness: Vec<f32>,
+    /// Contact damping [kg/s], rounded to f32.
+    pub damping: Vec<f32>,
+    /// Adhesive force held while in contact [N], attraction positive, rounded to f32.
+    pub adhesion_in_contact: Vec<f32>,
     /// F_adh(d_c) [N], subtracted from the law between contact and cutoff; zero without adhesion.
     pub shift: Vec<f64>,
 }
@@ -36,9 +42,9 @@ pub struct PairParams {
 #[derive(Debug, Clone, Copy)]
 struct PairValues {
     cutoff: f64,
-    stiffness: f64,
-    damping: f64,
-    adhesion_in_contact: f64,
+    stiffness: f32,
+    damping: f32,
+    adhesion_in_contact: f32,
     shift: f64,
 }
 
@@ -63,20 +69,17 @@ impl PairParams {
     }
 
     fn bytes(&self) -> usize {
-        8 * (self.cutoff.capacity()
-            + self.stiffness.capacity()
-            + self.damping.capacity()
-            + self.adhesion_in_contact.capacity()
-            + self.shift.capacity())
+        8 * (self.cutoff.capacity() + self.shift.capacity())
+            + 4 * (self.stiffness.capacity() + self.damping.capacity() + self.adhesion_in_contact.capacity())
     }
 }
 
 /// One task's share of the arrays of [`PairParams`], written in place.
 struct ParamChunk<'a> {
     cutoff: &'a mut [f64],
-    stiffness: &'a mut [f64],
-    damping: &'a mut [f64],
-    adhesion_in_contact: &'a mut [f64],
+    stiffness: &'a mut [f32],
+    damping: &'a mut [f32],
+    adhesion_in_contact: &'a mut [f32],
     shift: &'a mut [f64],
 }
 
@@ -129,8 +132,8 @@ pub struct NeighbourList {
     pub builds: u64,
     /// Whether any pair has an adhesion law.
     adhesive: bool,
-    /// Whether every pair has the same stiffness and damping (a constant contact law).
-    uniform_contact: bool,
+    /// The stiffness [N/m] and damping [kg/s] of every pair, where the contact law is constant.
+    uniform_contact: Option<(f64, f64)>,
     /// Whether every pair has the same cutoff (one material, or none adhesive).
     uniform_cutoff: bool,
 }
@@ -339,9 +342,11 @@ impl NeighbourList {
         self.params = params;
         self.spare = previous.params;
         self.adhesive = model.terms.any() && !self.first.is_empty();
-        let same = |v: &[f64]| v.iter().all(|x| x.to_bits() == v[0].to_bits());
-        self.uniform_contact = same(&self.params.stiffness) && same(&self.params.damping);
-        self.uniform_cutoff = same(&self.params.cutoff);
+        self.uniform_contact = match (model.rules.stiffness, model.rules.damping) {
+            (StiffnessRule::Constant(k), DampingRule::Constant(g)) => Some((k, g)),
+            _ => None,
+        };
+        self.uniform_cutoff = self.params.cutoff.iter().all(|x| x.to_bits() == self.params.cutoff[0].to_bits());
 
         let mut count = vec![0u32; n + 1];
         for (&a, &b) in self.first.iter().zip(&self.second) {
@@ -373,10 +378,16 @@ impl NeighbourList {
         self.adhesive
     }
 
-    /// Whether every pair of the list has the same stiffness and damping, those of pair 0:
-    /// the force loop then reads them once instead of per pair.
-    pub fn has_uniform_contact(&self) -> bool {
+    /// The stiffness [N/m] and damping [kg/s] shared by every pair, where the contact law is
+    /// constant: the force loop then reads them once instead of per pair.
+    pub fn uniform_contact(&self) -> Option<(f64, f64)> {
         self.uniform_contact
+    }
+
+    /// The stiffness [N/m] and damping [kg/s] of pair `k`, as the force loop applies them.
+    #[inline(always)]
+    pub fn contact_law(&self, k: usize) -> (f64, f64) {
+        self.uniform_contact.unwrap_or_else(|| (f64::from(self.params.stiffness[k]), f64::from(self.params.damping[k])))
     }
 
     /// Whether every pair of the list has the cutoff of pair 0.
@@ -420,9 +431,9 @@ fn fresh_values(st: &State, model: &Model, a: usize, b: usize) -> PairValues {
         .expect("every pair of the scene was given a stiffness when the model was built");
     PairValues {
         cutoff: inter.adhesion.map_or(0.0, |l| l.cutoff),
-        stiffness: inter.contact.stiffness,
-        damping: inter.contact.damping,
-        adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()),
+        stiffness: inter.contact.stiffness as f32,
+        damping: inter.contact.damping as f32,
+        adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()) as f32,
         shift: inter.adhesion.map_or(0.0, |l| l.shift()),
     }
 }
