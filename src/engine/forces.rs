@@ -32,7 +32,7 @@ trait PairSink {
     /// [`PairSink::put`] from the vector kernel, as one register.
     ///
     /// # Safety
-    /// The CPU must have AVX2.
+    /// The CPU must have AVX2, and `k` must be one of the pairs the sink was made for.
     #[cfg(target_arch = "x86_64")]
     unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d);
 }
@@ -43,6 +43,14 @@ struct Scatter<'a> {
     force: &'a mut [DVec4],
     first: &'a [u32],
     second: &'a [u32],
+}
+
+impl<'a> Scatter<'a> {
+    /// A sink for the pairs of `list` into `force`, which has an entry for each of its particles.
+    fn new(force: &'a mut [DVec4], list: &'a NeighbourList) -> Self {
+        assert!(force.len() >= list.particles() && list.first.len() == list.len() && list.second.len() == list.len());
+        Scatter { force, first: &list.first, second: &list.second }
+    }
 }
 
 impl PairSink for Scatter<'_> {
@@ -59,12 +67,16 @@ impl PairSink for Scatter<'_> {
     #[inline(always)]
     unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d) {
         use std::arch::x86_64::*;
-        let a: *mut f64 = (&mut self.force[self.first[k] as usize] as *mut DVec4).cast();
-        // SAFETY: a DVec4 is four f64 (repr C); AVX2 is the caller's guarantee.
-        unsafe { _mm256_storeu_pd(a, _mm256_add_pd(_mm256_loadu_pd(a), f)) };
-        let b: *mut f64 = (&mut self.force[self.second[k] as usize] as *mut DVec4).cast();
-        // SAFETY: as above.
-        unsafe { _mm256_storeu_pd(b, _mm256_sub_pd(_mm256_loadu_pd(b), f)) };
+        // SAFETY: `k` is a pair of the list and both its particles have a force
+        // ([`Scatter::new`]), so no index needs a check here, where the kernel spent a tenth of
+        // its instructions on them; a DVec4 is four f64 (repr C); AVX2 is the caller's guarantee.
+        unsafe {
+            let force = self.force.as_mut_ptr();
+            let a: *mut f64 = force.add(*self.first.get_unchecked(k) as usize).cast();
+            _mm256_storeu_pd(a, _mm256_add_pd(_mm256_loadu_pd(a), f));
+            let b: *mut f64 = force.add(*self.second.get_unchecked(k) as usize).cast();
+            _mm256_storeu_pd(b, _mm256_sub_pd(_mm256_loadu_pd(b), f));
+        }
     }
 }
 
@@ -226,17 +238,20 @@ mod avx2 {
         // The fourth lane of a position is the radius: flipping its sign in the first
         // particle makes the difference of the records carry the sum of the radii.
         let radius_sign = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
+        let params = [&p.stiffness, &p.damping, &p.adhesion_in_contact];
+        assert!(list.first.len() >= pairs.end && list.second.len() >= pairs.end);
+        assert!(params.iter().all(|v| v.len() >= pairs.end) && p.cutoff.len() >= pairs.end);
+        let (first, second) = (list.first.as_ptr(), list.second.as_ptr());
         for k in pairs.step_by(LANES) {
-            let first = &list.first[k..k + LANES];
-            let second = &list.second[k..k + LANES];
             // Each lane's separation and relative velocity as [x, y, z, radius sum or 0],
             // then transposed.
             let mut d = [zero; LANES];
             let mut u = [zero; LANES];
             for l in 0..LANES {
-                // SAFETY: the caller's guarantee: both particles are in `kin`.
+                // SAFETY: `k + l` is a pair of the list (checked above), and both its particles
+                // are in `kin` (the caller's guarantee).
                 let (ka, kb): (&Kinematics, &Kinematics) =
-                    unsafe { (&*kin.add(first[l] as usize), &*kin.add(second[l] as usize)) };
+                    unsafe { (&*kin.add(*first.add(k + l) as usize), &*kin.add(*second.add(k + l) as usize)) };
                 d[l] = _mm256_sub_pd(load(&kb.position), _mm256_xor_pd(load(&ka.position), radius_sign));
                 u[l] = _mm256_sub_pd(load(&ka.predicted_velocity), load(&kb.predicted_velocity));
             }
@@ -252,33 +267,82 @@ mod avx2 {
             let inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
             let dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, dx), _mm256_mul_pd(uy, dy)), _mm256_mul_pd(uz, dz));
             let approach = _mm256_mul_pd(dot, inv_r);
+            // SAFETY (the three widenings): pairs `k..k + 4` are in every parameter array
+            // (checked above).
             let (stiffness, damping) = if UNIFORM {
                 (uniform_stiffness, uniform_damping)
             } else {
-                (widen(&p.stiffness[k..]), widen(&p.damping[k..]))
+                unsafe { (widen(&p.stiffness, k), widen(&p.damping, k)) }
             };
             let spring_dashpot =
                 _mm256_add_pd(_mm256_mul_pd(stiffness, _mm256_xor_pd(gap, sign)), _mm256_mul_pd(damping, approach));
-            let contact =
-                _mm256_sub_pd(spring_dashpot, if ADHESIVE { widen(&p.adhesion_in_contact[k..]) } else { zero });
+            let contact = if ADHESIVE {
+                _mm256_sub_pd(spring_dashpot, unsafe { widen(&p.adhesion_in_contact, k) })
+            } else {
+                _mm256_sub_pd(spring_dashpot, zero)
+            };
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
-            let mut repulsion = _mm256_and_pd(touching, contact);
+            let repulsion = _mm256_and_pd(touching, contact);
             if ADHESIVE {
-                let cutoff = if uniform_cutoff { first_cutoff } else { load(&p.cutoff[k..]) };
+                let cutoff = if uniform_cutoff { first_cutoff } else { load(&p.cutoff[k..k + LANES]) };
                 let within_cutoff = _mm256_andnot_pd(touching, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, cutoff));
                 let mask = _mm256_movemask_pd(within_cutoff);
                 if mask != 0 {
-                    let (g, r) = (store(gap), store(repulsion));
-                    repulsion = load(&out_of_contact_lanes(kinematics, model, list, k, mask, g, r));
+                    // SAFETY: as for this batch; AVX2 is enabled here.
+                    unsafe {
+                        put_with_adhesion(kinematics, model, list, k, mask, [dx, dy, dz], inv_r, gap, repulsion, sink)
+                    };
+                    continue;
                 }
             }
-            let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, sign), inv_r);
+            // SAFETY: as for this batch; AVX2 is enabled here.
+            unsafe { put(k, [dx, dy, dz], inv_r, repulsion, sink) };
+        }
+    }
+
+    /// Gives `sink` the forces of pairs `k..k + 4`: `repulsion` [N] along the separations
+    /// `d` [m], whose reciprocal lengths are `inv_r` [1/m].
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, and the pairs must be the sink's.
+    #[inline(always)]
+    unsafe fn put(k: usize, [dx, dy, dz]: [__m256d; 3], inv_r: __m256d, repulsion: __m256d, sink: &mut impl PairSink) {
+        // SAFETY: AVX2 is the caller's guarantee.
+        unsafe {
+            let scale = _mm256_mul_pd(_mm256_xor_pd(repulsion, _mm256_set1_pd(-0.0)), inv_r);
+            let zero = _mm256_setzero_pd();
             let columns = [_mm256_mul_pd(dx, scale), _mm256_mul_pd(dy, scale), _mm256_mul_pd(dz, scale), zero];
             for (l, f) in transpose(columns).into_iter().enumerate() {
-                // SAFETY: AVX2 is enabled here.
-                unsafe { sink.put_avx2(k + l, f) };
+                sink.put_avx2(k + l, f);
             }
         }
+    }
+
+    /// [`put`] for a batch with pairs between contact and cutoff (the lanes of `mask`, at
+    /// `gap` [m]), whose repulsion becomes minus the pair's adhesion. Out of line: few batches
+    /// have such a pair, and the calls to the law would otherwise make every batch keep its
+    /// vectors in memory across them.
+    ///
+    /// # Safety
+    /// As for [`put`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn put_with_adhesion(
+        kin: &[Kinematics],
+        model: &Model,
+        list: &NeighbourList,
+        k: usize,
+        mask: i32,
+        d: [__m256d; 3],
+        inv_r: __m256d,
+        gap: __m256d,
+        repulsion: __m256d,
+        sink: &mut impl PairSink,
+    ) {
+        let repulsion = load(&out_of_contact_lanes(kin, model, list, k, mask, store(gap), store(repulsion)));
+        // SAFETY: the caller's guarantee.
+        unsafe { put(k, d, inv_r, repulsion, sink) };
     }
 
     /// Four f64 from the start of `v`.
@@ -289,12 +353,15 @@ mod avx2 {
         unsafe { _mm256_loadu_pd(v.as_ptr()) }
     }
 
-    /// Four f32 from the start of `v`, widened (exactly) to f64.
+    /// `v[k..k + 4]`, widened (exactly) to f64.
+    ///
+    /// # Safety
+    /// `v` must hold `k + 4` values, and the CPU must have AVX2.
     #[inline(always)]
-    fn widen(v: &[f32]) -> __m256d {
-        assert!(v.len() >= LANES);
-        // SAFETY: `v` holds at least four f32; AVX2 is enabled where this is inlined.
-        unsafe { _mm256_cvtps_pd(_mm_loadu_ps(v.as_ptr())) }
+    unsafe fn widen(v: &[f32], k: usize) -> __m256d {
+        debug_assert!(v.len() >= k + LANES);
+        // SAFETY: the caller's guarantee.
+        unsafe { _mm256_cvtps_pd(_mm_loadu_ps(v.as_ptr().add(k))) }
     }
 
     #[inline(always)]
@@ -345,7 +412,7 @@ pub fn add_pair_forces(
     let kin = &state.kinematics;
     // Both paths give the same bits; the parallel one pays off only with work to share.
     if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
-        let mut sink = Scatter { force: &mut state.force, first: &list.first, second: &list.second };
+        let mut sink = Scatter::new(&mut state.force, list);
         for_each_pair_force(kin, model, list, domain, 0..list.len(), &mut sink);
         return;
     }
