@@ -174,31 +174,9 @@ fn adhesion_out_of_contact(
     model.adhesion_out_of_contact(a.material(), b.material(), a.radius(), b.radius(), list.params.shift[k], gap)
 }
 
-/// `repulsion` of pairs `k..k + 4` with each lane of `mask` (between contact and cutoff, at
-/// `gap` [m]) replaced by minus the pair's adhesion. Out of line: few batches have such a
-/// pair, and the law's registers would otherwise crowd the loop's.
-#[inline(never)]
-fn out_of_contact_lanes(
-    kin: &[Kinematics],
-    model: &Model,
-    list: &NeighbourList,
-    k: usize,
-    mask: i32,
-    gap: [f64; 4],
-    mut repulsion: [f64; 4],
-) -> [f64; 4] {
-    for l in 0..4 {
-        if mask & (1 << l) != 0 {
-            let pair = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
-            repulsion[l] = -adhesion_out_of_contact(model, list, k + l, pair, gap[l]);
-        }
-    }
-    repulsion
-}
-
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Domain, Kinematics, Model, NeighbourList, PairSink, out_of_contact_lanes};
+    use super::{Domain, Kinematics, Model, NeighbourList, PairSink, adhesion_out_of_contact};
     use std::arch::x86_64::*;
     use std::ops::Range;
 
@@ -321,7 +299,7 @@ mod avx2 {
     /// [`put`] for a batch with pairs between contact and cutoff (the lanes of `mask`, at
     /// `gap` [m]), whose repulsion becomes minus the pair's adhesion. Out of line: few batches
     /// have such a pair, and the calls to the law would otherwise make every batch keep its
-    /// vectors in memory across them.
+    /// vectors in memory across them, and crowd the loop's registers.
     ///
     /// # Safety
     /// As for [`put`].
@@ -340,7 +318,22 @@ mod avx2 {
         repulsion: __m256d,
         sink: &mut impl PairSink,
     ) {
-        let repulsion = load(&out_of_contact_lanes(kin, model, list, k, mask, store(gap), store(repulsion)));
+        let gap = store(gap);
+        let mut repulsion = repulsion;
+        for l in 0..LANES {
+            if mask & (1 << l) != 0 {
+                let pair = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
+                let lane = _mm256_set1_pd(-adhesion_out_of_contact(model, list, k + l, pair, gap[l]));
+                // Lane by lane in registers: a vector loaded from four scalar stores would wait
+                // for them to reach the cache (a quarter of this function's time, perf annotate).
+                repulsion = match l {
+                    0 => _mm256_blend_pd::<1>(repulsion, lane),
+                    1 => _mm256_blend_pd::<2>(repulsion, lane),
+                    2 => _mm256_blend_pd::<4>(repulsion, lane),
+                    _ => _mm256_blend_pd::<8>(repulsion, lane),
+                };
+            }
+        }
         // SAFETY: the caller's guarantee.
         unsafe { put(k, d, inv_r, repulsion, sink) };
     }
