@@ -3,9 +3,10 @@
 //! lens inside the slab, so that overlapping volume is counted once.
 //!
 //! The lens cross-section at height z is the intersection of the two spheres' discs, whose
-//! area is closed-form; its integral over the slab is done by composite Gauss-Legendre
-//! quadrature (about 1e-6 of the lens volume) where a slab boundary cuts the lens, and by the
-//! closed-form lens volume where it lies wholly inside one slab.
+//! area is closed-form; its integral over the slab is done by Gauss-Legendre quadrature
+//! broken where the cross-section changes form (about 1e-7 of the lens volume) where a slab
+//! boundary cuts the lens, and by the closed-form lens volume where it lies wholly inside one
+//! slab. Of a cut lens, the highest slab takes what the others leave of the closed form.
 
 use crate::frame::{Contact, Frame, Particles};
 use serde::Serialize;
@@ -241,9 +242,20 @@ fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [L
     }
     let (ma, mb) = (particles.material[a] as usize, particles.material[b] as usize);
     let (ra, rb) = (particles.radius[a], particles.radius[b]);
-    let (lo, hi) = ((pa[2] - ra).max(pb[2] - rb), (pa[2] + ra).min(pb[2] + rb));
-    for lev in out.iter_mut().filter(|l| l.z_max_m > lo && l.z_min_m < hi) {
-        let v = lens_in_slab(pa, particles.radius[a], pb, particles.radius[b], lev.z_min_m, lev.z_max_m);
+    let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
+    let (lo, hi) = lens_height_range(pa, ra, pb, rb, d);
+    let touches = |l: &Level| l.z_max_m > lo && l.z_min_m < hi;
+    let (Some(first), Some(last)) = (out.iter().position(touches), out.iter().rposition(touches)) else {
+        return;
+    };
+    // Where the levels hold the whole lens, the last one takes what the others leave of its
+    // closed-form volume: one quadrature fewer for each cut lens (most are cut once), and the
+    // levels' parts add up to the lens exactly.
+    let whole = lo >= out[first].z_min_m && hi <= out[last].z_max_m;
+    let mut rest = lens_volume(ra, rb, d);
+    for (k, lev) in out.iter_mut().enumerate().take(last + 1).skip(first) {
+        let v = if whole && k == last { rest } else { lens_in_slab(pa, ra, pb, rb, lev.z_min_m, lev.z_max_m) };
+        rest -= v;
         lev.by_material[ma] -= 0.5 * v;
         lev.by_material[mb] -= 0.5 * v;
     }

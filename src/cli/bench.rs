@@ -307,9 +307,11 @@ impl<'a> Turn<'a> {
         self.hand_over();
         seconds
     }
+}
 
-    /// Gives the machine to the other side for good, whatever the outcome of this side.
-    fn finish(&self) {
+/// A side that ends, by error or panic too, gives the machine to the other for good.
+impl Drop for Turn<'_> {
+    fn drop(&mut self) {
         self.baton.done[self.me].store(true, Ordering::Release);
         self.hand_over();
     }
@@ -325,18 +327,14 @@ struct Report {
     slices: Vec<f64>,
 }
 
-/// Runs and times `scene`. With a `turn`, the warm-up and the timing run only while this side
-/// holds the baton, which it gives up just before each recorded frame after the first: the
-/// timed slices are one frame interval long, and the writer thread's work on a frame falls in
-/// the slice of the side that made it.
+/// Runs and times `scene`. With a `turn`, the set-up, the warm-up and the timing run only while
+/// this side holds the baton, which it gives up after the warm-up and then just before each
+/// recorded frame after the first: the timed slices are one frame interval long, and the
+/// writer thread's work on a frame falls in the slice of the side that made it.
 fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>) -> Result<Report> {
-    let result = measure_turns(args, scene, model, turn.as_mut());
-    if let Some(t) = &turn {
-        t.finish();
-    }
-    let mut report = result?;
-    if let Some(t) = turn {
-        report.slices = t.slices;
+    let mut report = measure_turns(args, scene, model, turn.as_mut())?;
+    if let Some(t) = &mut turn {
+        report.slices = std::mem::take(&mut t.slices);
     }
     Ok(report)
 }
@@ -356,6 +354,11 @@ fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut
             anyhow::bail!("{}: the warm-up stopped early: {a}", scene.name);
         }
         sim.stage_times = Default::default();
+    }
+    if let Some(t) = turn.as_deref_mut() {
+        // Both sides set up and warm up before either is timed.
+        t.hand_over();
+        t.take(sim.step);
     }
     let builds_before = sim.neighbours.builds;
     let side = turn.as_deref().map_or(String::new(), |t| format!("-{}", t.me));
