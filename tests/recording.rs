@@ -518,3 +518,30 @@ fn replay_draws_plots_and_time_series() {
     let verify = Command::new("rerun").args(["rrd", "verify"]).arg(&rrd).output().unwrap();
     assert!(verify.status.success());
 }
+
+/// `cemdem run ... | head`: the reader goes away before the summary is printed. The run still
+/// finishes its recording and exits as it would have, without a panic on the broken pipe.
+#[test]
+fn a_run_whose_reader_went_away_ends_cleanly_with_its_recording() {
+    let dir = std::env::temp_dir().join(format!("cemdem-closed-pipe-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hard/smallest-pair.toml");
+    let out = dir.join("run.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closing the read end now makes the summary's write fail with EPIPE.
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(done.status.success() && !stderr.contains("panicked"), "{:?}: {stderr}", done.status);
+    assert!(!frames(&out).is_empty(), "the recording holds frames");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -188,9 +188,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let Some(against) = &args.against else {
         let report = measure(&args, &scene, model, None)?;
         if args.json {
-            println!("{}", serde_json::to_string_pretty(&report.json)?);
+            super::print_out(&(serde_json::to_string_pretty(&report.json)? + "\n"))?;
         } else {
-            print!("{}", report.text);
+            super::print_out(&report.text)?;
         }
         return Ok(ExitCode::SUCCESS);
     };
@@ -219,18 +219,19 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "slices": ratios.len(),
             "slice_ratio_quartiles": quartiles,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        super::print_out(&(serde_json::to_string_pretty(&out)? + "\n"))?;
     } else {
-        print!("{}{}", report.text, base_report.text);
-        println!(
-            "{} against {}: {total_ratio:.3} times the time per step; per pair of adjacent slices {:.3} (quartiles {:.3}-{:.3}, {} slices)",
+        super::print_out(&format!(
+            "{}{}{} against {}: {total_ratio:.3} times the time per step; per pair of adjacent slices {:.3} (quartiles {:.3}-{:.3}, {} slices)\n",
+            report.text,
+            base_report.text,
             report.name,
             base_report.name,
             quartiles[1],
             quartiles[0],
             quartiles[2],
             ratios.len()
-        );
+        ))?;
     }
     Ok(ExitCode::SUCCESS)
 }

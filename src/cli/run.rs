@@ -184,24 +184,28 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "packing": r.levels.iter().map(|l| json!({"z_min_m": l.z_min_m, "z_max_m": l.z_max_m, "packing_density": l.packing_density})).collect::<Vec<_>>(),
             "clusters": r.clusters,
         });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        super::print_out(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
     } else {
-        println!("run {end}: {}", scene.name);
-        println!("  steps            {} (to step {}), dt = {:.4e} s", outcome.steps, sim.step, dt);
-        println!("  simulated time   {:.6e} s", sim.time);
-        println!("  wall time        {:.3} s on {threads} thread(s)", wall_seconds);
-        println!("  throughput       {:.3e} particle-steps/s", pps);
-        println!("  particles        {}", particles.len());
-        println!(
+        use std::fmt::Write as _;
+        let mut text = String::new();
+        writeln!(text, "run {end}: {}", scene.name)?;
+        writeln!(text, "  steps            {} (to step {}), dt = {:.4e} s", outcome.steps, sim.step, dt)?;
+        writeln!(text, "  simulated time   {:.6e} s", sim.time)?;
+        writeln!(text, "  wall time        {:.3} s on {threads} thread(s)", wall_seconds)?;
+        writeln!(text, "  throughput       {:.3e} particle-steps/s", pps)?;
+        writeln!(text, "  particles        {}", particles.len())?;
+        writeln!(
+            text,
             "  contacts         {} (mean coordination {:.3}, {} rattlers)",
             r.structure.contacts, r.mean_coordination, r.structure.rattlers
-        );
-        println!("  clusters         {} (largest {})", r.clusters, r.structure.largest_cluster);
-        println!("  kinetic energy   {:.4e} J", r.kinetic_energy_j);
-        println!("  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin);
-        println!("  recording        {}", out.display());
-        println!("  packing density per height level:");
-        print!("{}", levels_table(&r.levels, "    "));
+        )?;
+        writeln!(text, "  clusters         {} (largest {})", r.clusters, r.structure.largest_cluster)?;
+        writeln!(text, "  kinetic energy   {:.4e} J", r.kinetic_energy_j)?;
+        writeln!(text, "  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin)?;
+        writeln!(text, "  recording        {}", out.display())?;
+        writeln!(text, "  packing density per height level:")?;
+        text.push_str(&levels_table(&r.levels, "    "));
+        super::print_out(&text)?;
     }
     Ok(match outcome.end {
         End::Alarm(_) => ExitCode::from(2),
