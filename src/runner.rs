@@ -108,7 +108,7 @@ pub fn run(
         let t0 = Instant::now();
         let frame = Arc::new(sim.frame());
         let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
-        if to_archive {
+        if to_archive && !archive.is_empty() {
             archive.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
             // A rebuild at every archived frame makes each frame an exact restart point.
             sim.refresh();
