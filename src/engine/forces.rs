@@ -257,7 +257,7 @@ mod avx2 {
             let contact = if ADHESIVE {
                 _mm256_sub_pd(spring_dashpot, unsafe { widen(&p.adhesion_in_contact, k) })
             } else {
-                _mm256_sub_pd(spring_dashpot, zero)
+                spring_dashpot
             };
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(gap, zero);
             let repulsion = _mm256_and_pd(touching, contact);
