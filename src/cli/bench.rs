@@ -333,15 +333,7 @@ struct Report {
 /// recorded frame after the first: the timed slices are one frame interval long, and the
 /// writer thread's work on a frame falls in the slice of the side that made it.
 fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>) -> Result<Report> {
-    let mut report = measure_turns(args, scene, model, turn.as_mut())?;
-    if let Some(t) = &mut turn {
-        report.slices = std::mem::take(&mut t.slices);
-    }
-    Ok(report)
-}
-
-fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut Turn<'_>>) -> Result<Report> {
-    if let Some(t) = turn.as_deref_mut() {
+    if let Some(t) = turn.as_mut() {
         t.take(0);
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build()?;
@@ -356,13 +348,13 @@ fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut
         }
         sim.stage_times = Default::default();
     }
-    if let Some(t) = turn.as_deref_mut() {
+    if let Some(t) = turn.as_mut() {
         // Both sides set up and warm up before either is timed.
         t.hand_over();
         t.take(sim.step);
     }
     let builds_before = sim.neighbours.builds;
-    let side = turn.as_deref().map_or(String::new(), |t| format!("-{}", t.me));
+    let side = turn.as_ref().map_or(String::new(), |t| format!("-{}", t.me));
     let out = std::env::temp_dir().join(format!("cemdem-bench-{}{side}.mcap", std::process::id()));
     let mut archive: Vec<Box<dyn Observer>> = Vec::new();
     if !args.no_record {
@@ -376,13 +368,13 @@ fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut
         frame_every <= runner::CHECK_EVERY || (to_frame < frame_every && to_frame <= runner::CHECK_EVERY)
     };
     let end = sim.step + args.steps;
-    if let Some(t) = turn.as_deref_mut() {
+    if let Some(t) = turn.as_mut() {
         t.start_clock(sim.step);
     }
     let mut held = 0.0;
     let outcome = pool.install(|| {
         runner::run(&mut sim, scene, end, &mut archive, &mut [], &stop, &mut |p| {
-            if let Some(t) = turn.as_deref_mut().filter(|_| p.step < end && hands_over(p.step)) {
+            if let Some(t) = turn.as_mut().filter(|_| p.step < end && hands_over(p.step)) {
                 held += t.give(p.step);
                 t.take(p.step);
             }
@@ -395,7 +387,7 @@ fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut
         o.finish()?;
     }
     let waited = finishing.elapsed().as_secs_f64();
-    let wall_seconds = match turn {
+    let wall_seconds = match turn.as_mut() {
         Some(t) => held + t.end_slice(sim.step),
         None => outcome.wall_seconds + waited,
     };
@@ -493,5 +485,7 @@ fn measure_turns(args: &Args, scene: &Scene, model: Model, mut turn: Option<&mut
     )?;
     writeln!(text, "  recording         {} bytes, {:.0} per frame", bytes, bytes as f64 / frames as f64)?;
     writeln!(text, "  kinetic energy    {kinetic_energy:.6e} J")?;
-    Ok(Report { name: scene.name.clone(), json, text, us_per_step: per_step_us(wall_seconds), slices: Vec::new() })
+    // Dropping the turn afterwards hands the machine over for good.
+    let slices = turn.as_mut().map_or(Vec::new(), |t| std::mem::take(&mut t.slices));
+    Ok(Report { name: scene.name.clone(), json, text, us_per_step: per_step_us(wall_seconds), slices })
 }
