@@ -4,6 +4,10 @@
 //! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the
 //! damping and the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
 //!
+//! The search sweeps each particle's neighbour cells as a few ranges of memory and tests the
+//! candidates in f32, eight at a time ([`Centres`]), then in f64 only those that pass: it
+//! finds exactly the pairs of a search in f64 alone, and the list is the same, bit for bit.
+//!
 //! Those three are kept in f32, rounded once when the pair enters the list (a relative 6e-8,
 //! far below what the material data are known to), and widened exactly where they are used:
 //! in f64 the adhesive bench bed's step touched more than a 2 MiB L2 holds, and every pass
@@ -113,6 +117,322 @@ impl Previous<'_> {
     }
 }
 
+/// The cell grid of one build: cells at least as wide as the longest reach of a pair (twice
+/// the largest radius, the widest cutoff and the skin), numbered x fastest, then y, then z,
+/// up to the highest particle.
+struct Grid {
+    dims: [i64; 3],
+    /// [m]
+    cell_size: DVec3,
+}
+
+impl Grid {
+    /// The grid for pairs reaching `reach` [m] beyond their two radii.
+    fn new(state: &State, reach: f64, domain: &Domain) -> Grid {
+        let r_max = state.radius.iter().copied().fold(0.0, f64::max);
+        let cell = 2.0 * r_max + reach;
+        let z_top = state.kinematics.iter().map(|k| k.position[2]).fold(0.0, f64::max);
+        let dims = [
+            ((domain.size.x / cell).floor() as i64).max(1),
+            ((domain.size.y / cell).floor() as i64).max(1),
+            ((z_top / cell).floor() as i64 + 1).max(1),
+        ];
+        let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, cell);
+        Grid { dims, cell_size }
+    }
+
+    fn cells(&self) -> usize {
+        (self.dims[0] * self.dims[1] * self.dims[2]) as usize
+    }
+
+    #[inline(always)]
+    fn cell_of(&self, p: DVec3) -> [i64; 3] {
+        // Truncation, not floor (a library call without SSE4.1): the two differ only below
+        // zero, which the clamp maps to the first cell either way.
+        let c = p / self.cell_size;
+        let d = self.dims;
+        [(c.x as i64).clamp(0, d[0] - 1), (c.y as i64).clamp(0, d[1] - 1), (c.z as i64).clamp(0, d[2] - 1)]
+    }
+
+    #[inline(always)]
+    fn linear(&self, c: [i64; 3]) -> usize {
+        ((c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]) as usize
+    }
+
+    /// The memory order by cell, then id (new index -> old index), and where each cell's
+    /// members start in it. A counting sort over the particles taken in id order: ties
+    /// within a cell come out by id without a comparison, in time linear in the particles.
+    fn order(&self, state: &State) -> (Vec<u32>, Vec<u32>) {
+        let n = state.len();
+        let cell: Vec<u32> = state.kinematics.iter().map(|k| self.linear(self.cell_of(k.position())) as u32).collect();
+        let mut start = vec![0u32; self.cells() + 1];
+        for &c in &cell {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..self.cells() {
+            start[c + 1] += start[c];
+        }
+        let mut by_id = vec![0u32; n];
+        for (i, &id) in state.id.iter().enumerate() {
+            by_id[id as usize] = i as u32;
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; n];
+        for &i in &by_id {
+            let c = cell[i as usize] as usize;
+            order[fill[c] as usize] = i;
+            fill[c] += 1;
+        }
+        (order, start)
+    }
+}
+
+/// Each cell's neighbours that can hold partners of its particles, as runs of consecutive
+/// cells: memory follows the cells, so a cell before another holds only particles before the
+/// other's, and only cells from a particle's own on hold partners after it in memory. A run is
+/// cells of one row (same dy, dz) whose members are consecutive in memory, so the candidate
+/// test sweeps them as one range. It depends only on the grid's dimensions and the sides, so
+/// builds keep it while those stay.
+#[derive(Debug)]
+struct Stencil {
+    dims: [i64; 3],
+    periodic_sides: bool,
+    start: Vec<u32>,
+    runs: Vec<Run>,
+}
+
+/// Cells `first..=last` of one row of a cell's neighbours.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    first: u32,
+    last: u32,
+    /// The offset (dx, dy, dz) plus one of the run's cell nearest the own cell in x: the run's
+    /// distance from a particle is that cell's.
+    nearest: [u8; 3],
+}
+
+impl Stencil {
+    fn new(grid: &Grid, domain: &Domain) -> Stencil {
+        let (dims, cells) = (grid.dims, grid.cells());
+        let mut start = Vec::with_capacity(cells + 1);
+        let mut runs: Vec<Run> = Vec::with_capacity(5 * cells);
+        let mut forward: Vec<(usize, i64, i64, i64)> = Vec::with_capacity(27);
+        for own in 0..cells {
+            start.push(runs.len() as u32);
+            let c = [own as i64 % dims[0], own as i64 / dims[0] % dims[1], own as i64 / (dims[0] * dims[1])];
+            forward.clear();
+            for dz in -1..=1 {
+                let z = c[2] + dz;
+                if z < 0 || z >= dims[2] {
+                    continue;
+                }
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let (mut x, mut y) = (c[0] + dx, c[1] + dy);
+                        if domain.periodic_sides {
+                            x = x.rem_euclid(dims[0]);
+                            y = y.rem_euclid(dims[1]);
+                        } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
+                            continue;
+                        }
+                        let cell = grid.linear([x, y, z]);
+                        if cell >= own {
+                            forward.push((cell, dx, dy, dz));
+                        }
+                    }
+                }
+            }
+            forward.sort_unstable();
+            for &(cell, dx, dy, dz) in &forward {
+                let nearest = [dx, dy, dz].map(|d| (d + 1) as u8);
+                if let Some(run) = runs[start[own] as usize..].last_mut()
+                    && run.last as usize + 1 == cell
+                    && run.nearest[1..] == nearest[1..]
+                {
+                    run.last = cell as u32;
+                    if dx == 0 {
+                        run.nearest = nearest;
+                    }
+                    continue;
+                }
+                runs.push(Run { first: cell as u32, last: cell as u32, nearest });
+            }
+        }
+        start.push(runs.len() as u32);
+        Stencil { dims, periodic_sides: domain.periodic_sides, start, runs }
+    }
+
+    fn fits(&self, grid: &Grid, domain: &Domain) -> bool {
+        self.dims == grid.dims && self.periodic_sides == domain.periodic_sides
+    }
+
+    fn runs_of(&self, own: usize) -> &[Run] {
+        &self.runs[self.start[own] as usize..self.start[own + 1] as usize]
+    }
+
+    fn bytes(&self) -> usize {
+        4 * self.start.capacity() + std::mem::size_of::<Run>() * self.runs.capacity()
+    }
+}
+
+/// Candidates the f32 test takes at a time.
+const LANES: usize = 8;
+
+/// The centres and radii in f32, one array each, in memory order and padded by [`LANES`]: the
+/// candidate search tests [`LANES`] candidates at a time with vector instructions, and tests
+/// exactly, in f64, only those that pass. Most candidates are far, and the f64 test took most
+/// of a rebuild. The f32 test is widened to pass every pair the exact one passes: by a
+/// relative 1e-5 and by sixteen roundings of the largest coordinate, against an error of the
+/// f32 distance below seven.
+struct Centres {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    /// Radius [m], widened.
+    r: Vec<f32>,
+    /// Half the box across periodic sides, infinite across walls (no image is ever taken) [m].
+    half: [f32; 2],
+    size: [f32; 2],
+    /// The absolute widening [m].
+    margin: f32,
+    #[cfg(target_arch = "x86_64")]
+    avx: bool,
+}
+
+/// Relative widening of the f32 test.
+const WIDEN: f32 = 1e-5;
+
+impl Centres {
+    fn new(state: &State, domain: &Domain) -> Centres {
+        let lane = |f: &dyn Fn(&Kinematics) -> f32| -> Vec<f32> {
+            state.kinematics.iter().map(f).chain(std::iter::repeat_n(0.0, LANES)).collect()
+        };
+        let largest = state
+            .kinematics
+            .iter()
+            .map(|k| k.position().abs().max_element())
+            .fold(domain.size.x.max(domain.size.y), f64::max);
+        let half = if domain.periodic_sides {
+            [0.5 * domain.size.x as f32, 0.5 * domain.size.y as f32]
+        } else {
+            [f32::INFINITY; 2]
+        };
+        Centres {
+            x: lane(&|k| k.position[0] as f32),
+            y: lane(&|k| k.position[1] as f32),
+            z: lane(&|k| k.position[2] as f32),
+            r: lane(&|k| k.radius() as f32 * (1.0 + WIDEN)),
+            half,
+            size: [domain.size.x as f32, domain.size.y as f32],
+            margin: 16.0 * f32::EPSILON * largest as f32,
+            #[cfg(target_arch = "x86_64")]
+            avx: std::arch::is_x86_feature_detected!("avx"),
+        }
+    }
+
+    /// Calls `exact` with each candidate in `ranges` (of memory indices, `start..end`) that
+    /// may lie within `reach` [m] of particle `a`'s surface plus its own radius, in the order
+    /// of the ranges: `reach` is a's radius, its widest cutoff and the skin.
+    #[inline(always)]
+    fn within(&self, a: usize, reach: f64, ranges: &[(u32, u32)], exact: impl FnMut(usize)) {
+        let reach = self.widened(reach);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: the CPU has AVX (checked in `Centres::new`).
+            return unsafe { self.within_avx(a, reach, ranges, exact) };
+        }
+        self.within_portable(a, reach, ranges, exact)
+    }
+
+    /// `reach` [m] widened for the f32 test.
+    #[inline(always)]
+    fn widened(&self, reach: f64) -> f32 {
+        reach as f32 * (1.0 + WIDEN) + self.margin
+    }
+
+    /// [`Centres::within`] with the widened `reach` [m], in code the compiler vectorises for
+    /// the target's baseline (four lanes of SSE2 on x86-64).
+    #[inline(always)]
+    fn within_portable(&self, a: usize, reach: f32, ranges: &[(u32, u32)], mut exact: impl FnMut(usize)) {
+        let (ax, ay, az) = (self.x[a], self.y[a], self.z[a]);
+        // As `Domain::separation`, in selects rather than branches, so that it vectorises.
+        let image = |d: f32, axis: usize| {
+            let above = if d > self.half[axis] { self.size[axis] } else { 0.0 };
+            let below = if d < -self.half[axis] { self.size[axis] } else { 0.0 };
+            d - above + below
+        };
+        for &(start, end) in ranges {
+            let (mut b, end) = (start as usize, end as usize);
+            while b < end {
+                let lanes = b..b + LANES;
+                let (xs, ys, zs, rs): (&[f32; LANES], &[f32; LANES], &[f32; LANES], &[f32; LANES]) = (
+                    self.x[lanes.clone()].try_into().expect("LANES long"),
+                    self.y[lanes.clone()].try_into().expect("LANES long"),
+                    self.z[lanes.clone()].try_into().expect("LANES long"),
+                    self.r[lanes].try_into().expect("LANES long"),
+                );
+                let mut mask = 0u32;
+                for l in 0..LANES {
+                    let (dx, dy, dz) = (image(xs[l] - ax, 0), image(ys[l] - ay, 1), zs[l] - az);
+                    let r = reach + rs[l];
+                    mask |= u32::from(dx * dx + dy * dy + dz * dz < r * r) << l;
+                }
+                take_lanes(mask, b, end, &mut exact);
+                b += LANES;
+            }
+        }
+    }
+
+    /// [`Centres::within_portable`] in eight lanes of AVX: the compiler's own vectors for it
+    /// took 19 instructions a candidate (callgrind), most of them gathering the lanes' results.
+    ///
+    /// # Safety
+    /// The CPU must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn within_avx(&self, a: usize, reach: f32, ranges: &[(u32, u32)], mut exact: impl FnMut(usize)) {
+        use std::arch::x86_64::*;
+        let (ax, ay, az) = (_mm256_set1_ps(self.x[a]), _mm256_set1_ps(self.y[a]), _mm256_set1_ps(self.z[a]));
+        let reach = _mm256_set1_ps(reach);
+        let image = |d: __m256, axis: usize| {
+            let size = _mm256_set1_ps(self.size[axis]);
+            let above = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(d, _mm256_set1_ps(self.half[axis])), size);
+            let below = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d, _mm256_set1_ps(-self.half[axis])), size);
+            _mm256_add_ps(_mm256_sub_ps(d, above), below)
+        };
+        let len = self.x.len() - LANES;
+        for &(start, end) in ranges {
+            let (mut b, end) = (start as usize, end as usize);
+            assert!(end <= len);
+            while b < end {
+                // SAFETY: b < end, and every array runs LANES past the last particle.
+                let load = |v: &[f32]| unsafe { _mm256_loadu_ps(v.as_ptr().add(b)) };
+                let dx = image(_mm256_sub_ps(load(&self.x), ax), 0);
+                let dy = image(_mm256_sub_ps(load(&self.y), ay), 1);
+                let dz = _mm256_sub_ps(load(&self.z), az);
+                let r = _mm256_add_ps(reach, load(&self.r));
+                let d2 =
+                    _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+                let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, _mm256_mul_ps(r, r))) as u32;
+                take_lanes(mask, b, end, &mut exact);
+                b += LANES;
+            }
+        }
+    }
+}
+
+/// Calls `exact` with `b` plus each lane set in `mask` that lies before `end`.
+#[inline(always)]
+fn take_lanes(mut mask: u32, b: usize, end: usize, exact: &mut impl FnMut(usize)) {
+    if end - b < LANES {
+        mask &= (1 << (end - b)) - 1;
+    }
+    while mask != 0 {
+        exact(b + mask.trailing_zeros() as usize);
+        mask &= mask - 1;
+    }
+}
+
 #[derive(Debug, Default)]
 pub struct NeighbourList {
     pub first: Vec<u32>,
@@ -136,6 +456,8 @@ pub struct NeighbourList {
     uniform_contact: Option<(f64, f64)>,
     /// Whether every pair has the same cutoff (one material, or none adhesive).
     uniform_cutoff: bool,
+    /// The cell neighbours of the last build's grid.
+    stencil: Option<Stencil>,
 }
 
 impl NeighbourList {
@@ -161,25 +483,8 @@ impl NeighbourList {
     /// Sorts the particles by cell and rebuilds the list.
     pub fn rebuild(&mut self, state: &mut State, model: &Model, domain: &Domain) {
         let n = state.len();
-        let r_max = state.radius.iter().copied().fold(0.0, f64::max);
-        let cell = 2.0 * r_max + model.max_cutoff() + self.skin;
-        let z_top = state.kinematics.iter().map(|k| k.position[2]).fold(0.0, f64::max);
-        let dims = [
-            ((domain.size.x / cell).floor() as i64).max(1),
-            ((domain.size.y / cell).floor() as i64).max(1),
-            ((z_top / cell).floor() as i64 + 1).max(1),
-        ];
-        let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, cell);
-        // Truncation, not floor (a library call without SSE4.1): the two differ only below
-        // zero, which the clamp maps to the first cell either way.
-        let cell_of = |p: DVec3| -> [i64; 3] {
-            let c = p / cell_size;
-            [(c.x as i64).clamp(0, dims[0] - 1), (c.y as i64).clamp(0, dims[1] - 1), (c.z as i64).clamp(0, dims[2] - 1)]
-        };
-        let linear = |c: [i64; 3]| ((c[2] * dims[1] + c[1]) * dims[0] + c[0]) as usize;
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let keys: Vec<(usize, u32)> = (0..n).map(|i| (linear(cell_of(state.position(i))), state.id[i])).collect();
-        order.sort_unstable_by_key(|&i| keys[i as usize]);
+        let grid = Grid::new(state, model.max_cutoff() + self.skin, domain);
+        let (order, cell_start) = grid.order(state);
         state.permute(&order);
         let previous = Previous {
             first_start: std::mem::take(&mut self.first_start),
@@ -187,55 +492,18 @@ impl NeighbourList {
             params: std::mem::take(&mut self.params),
             order: &order,
         };
-
-        let cells = (dims[0] * dims[1] * dims[2]) as usize;
-        let mut cell_start = vec![0u32; cells + 1];
-        for k in &state.kinematics {
-            cell_start[linear(cell_of(k.position())) + 1] += 1;
+        if self.stencil.as_ref().is_none_or(|s| !s.fits(&grid, domain)) {
+            self.stencil = Some(Stencil::new(&grid, domain));
         }
-        for c in 0..cells {
-            cell_start[c + 1] += cell_start[c];
-        }
+        let stencil = self.stencil.as_ref().expect("made just above");
         // The largest radius in each cell [m]: a cell farther from a particle than their
         // reach cannot hold one of its pairs, and many of a small particle's 26 neighbour
         // cells are that far.
-        let mut cell_radius = vec![0.0f64; cells];
-        for (c, r) in cell_radius.iter_mut().enumerate() {
-            let members = cell_start[c] as usize..cell_start[c + 1] as usize;
-            *r = state.radius[members].iter().copied().fold(0.0, f64::max);
-        }
-        // Each cell's neighbours that can hold partners of its particles, once per build:
-        // memory follows the cells, so a cell before another holds only particles before the
-        // other's, and only cells from a particle's own on hold partners after it in memory.
-        // Each entry is the cell and its offset (dx, dy, dz) as one index into 3 x 3 x 3.
-        let mut forward_start = Vec::with_capacity(cells + 1);
-        let mut forward: Vec<(u32, u8)> = Vec::with_capacity(14 * cells);
-        for own in 0..cells {
-            forward_start.push(forward.len() as u32);
-            let c = [own as i64 % dims[0], own as i64 / dims[0] % dims[1], own as i64 / (dims[0] * dims[1])];
-            for dz in -1..=1 {
-                let z = c[2] + dz;
-                if z < 0 || z >= dims[2] {
-                    continue;
-                }
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let (mut x, mut y) = (c[0] + dx, c[1] + dy);
-                        if domain.periodic_sides {
-                            x = x.rem_euclid(dims[0]);
-                            y = y.rem_euclid(dims[1]);
-                        } else if x < 0 || x >= dims[0] || y < 0 || y >= dims[1] {
-                            continue;
-                        }
-                        let cell = linear([x, y, z]);
-                        if cell >= own {
-                            forward.push((cell as u32, ((dz + 1) * 9 + (dy + 1) * 3 + dx + 1) as u8));
-                        }
-                    }
-                }
-            }
-        }
-        forward_start.push(forward.len() as u32);
+        let cell_radius: Vec<f64> = cell_start
+            .windows(2)
+            .map(|m| state.radius[m[0] as usize..m[1] as usize].iter().copied().fold(0.0, f64::max))
+            .collect();
+        let centres = Centres::new(state, domain);
         // Each material's largest cutoff with any material [m].
         let widest_cutoff: Vec<f64> =
             (0..model.materials.len()).map(|m| model.cutoffs_of(m).iter().copied().fold(0.0, f64::max)).collect();
@@ -243,39 +511,45 @@ impl NeighbourList {
         let st: &State = state;
         let search = |a: usize, found: &mut Vec<u32>| {
             let pa = st.position(a);
-            let c = cell_of(pa);
-            let own = linear(c);
+            let c = grid.cell_of(pa);
+            let own = grid.linear(c);
             let ra = st.radius[a];
             let cutoffs = model.cutoffs_of(st.material[a] as usize);
             let widest = ra + widest_cutoff[st.material[a] as usize] + skin;
             // Squared distance along each axis from a to the neighbour cells at offsets -1, 0,
             // +1 [m^2] (zero where a lies outside its clamped cell).
             let near = |axis: usize| {
-                let lo = c[axis] as f64 * cell_size[axis];
-                [(pa[axis] - lo).max(0.0), 0.0, (lo + cell_size[axis] - pa[axis]).max(0.0)].map(|g| g * g)
+                let lo = c[axis] as f64 * grid.cell_size[axis];
+                [(pa[axis] - lo).max(0.0), 0.0, (lo + grid.cell_size[axis] - pa[axis]).max(0.0)].map(|g| g * g)
             };
             let (near_x, near_y, near_z) = (near(0), near(1), near(2));
             let before = found.len();
-            for &(cell, offset) in &forward[forward_start[own] as usize..forward_start[own + 1] as usize] {
-                let (cell, offset) = (cell as usize, offset as usize);
-                // A cell farther than the reach of its largest particle is skipped whole; the
+            // The ranges of memory the runs within reach cover, swept in one call.
+            let mut ranges = [(0u32, 0u32); 27];
+            let mut count = 0;
+            for run in stencil.runs_of(own) {
+                let (first, last, [ix, iy, iz]) = (run.first as usize, run.last as usize, run.nearest);
+                // A run farther than the reach of its largest particle is skipped whole; the
                 // margin covers the rounding of the box distance against the separations.
-                let reach = (widest + cell_radius[cell]) * (1.0 + 1e-9);
-                if near_x[offset % 3] + near_y[offset / 3 % 3] + near_z[offset / 9] >= reach * reach {
+                let largest = cell_radius[first..=last].iter().copied().fold(0.0, f64::max);
+                let reach = (widest + largest) * (1.0 + 1e-9);
+                if near_x[ix as usize] + near_y[iy as usize] + near_z[iz as usize] >= reach * reach {
                     continue;
                 }
-                let from = if cell == own { a + 1 } else { cell_start[cell] as usize };
-                for b in from..cell_start[cell + 1] as usize {
-                    // The kinematics record holds the position and the radius.
-                    let kb = &st.kinematics[b];
-                    let cutoff = cutoffs[st.material[b] as usize];
-                    // gap < cutoff + skin, compared squared: no root per candidate.
-                    let reach = ra + kb.position[3] + cutoff + skin;
-                    if domain.separation(pa, kb.position()).length_squared() < reach * reach {
-                        found.push(b as u32);
-                    }
-                }
+                let from = if first == own { a as u32 + 1 } else { cell_start[first] };
+                ranges[count] = (from, cell_start[last + 1]);
+                count += 1;
             }
+            centres.within(a, widest, &ranges[..count], |b| {
+                // The kinematics record holds the position and the radius.
+                let kb = &st.kinematics[b];
+                let cutoff = cutoffs[st.material[b] as usize];
+                // gap < cutoff + skin, compared squared: no root per candidate.
+                let reach = ra + kb.position[3] + cutoff + skin;
+                if domain.separation(pa, kb.position()).length_squared() < reach * reach {
+                    found.push(b as u32);
+                }
+            });
             // Wrapped cells come out of order, and small periodic grids visit a cell twice.
             let mine = &mut found[before..];
             mine.sort_unstable();
@@ -413,6 +687,7 @@ impl NeighbourList {
             + b(&self.first_start)
             + b(&self.incident)
             + b(&self.reference)
+            + self.stencil.as_ref().map_or(0, Stencil::bytes)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -489,6 +764,45 @@ mod tests {
                 assert!(expected.len() > state.len(), "{} pairs", expected.len());
                 assert_eq!(listed, expected, "periodic {}, skin {skin:e} m", domain.periodic_sides);
             }
+        }
+    }
+
+    /// The f32 candidate test passes every pair within reach, in its portable form and in
+    /// AVX, and both forms pass the same candidates: on the adhesive bench bed with walls and
+    /// across periodic sides, each particle tested against all the others.
+    #[test]
+    fn both_forms_of_the_candidate_test_pass_the_same_candidates_and_every_pair_within_reach() {
+        let (scene, model, particles) = adhesive_bench_bed();
+        let particles: Vec<_> = particles.into_iter().step_by(3).collect();
+        let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
+        let mut shifted = sim.state.clone();
+        let periodic = across_periodic_sides(&mut shifted.kinematics, &sim.domain);
+        let skin = 1e-6;
+        for (state, domain) in [(&sim.state, &sim.domain), (&shifted, &periodic)] {
+            let centres = Centres::new(state, domain);
+            let everyone = [(0, state.len() as u32)];
+            let mut passed = 0;
+            for a in 0..state.len() {
+                let reach = state.radius[a] + model.max_cutoff() + skin;
+                let mut portable = Vec::new();
+                centres.within_portable(a, centres.widened(reach), &everyone, |b| portable.push(b));
+                #[cfg(target_arch = "x86_64")]
+                if centres.avx {
+                    let mut avx = Vec::new();
+                    // SAFETY: the CPU has AVX.
+                    unsafe { centres.within_avx(a, centres.widened(reach), &everyone, |b| avx.push(b)) };
+                    assert_eq!(portable, avx, "particle {a}, periodic {}", domain.periodic_sides);
+                }
+                for b in 0..state.len() {
+                    let limit = reach + state.radius[b];
+                    if domain.separation(state.position(a), state.position(b)).length_squared() < limit * limit {
+                        assert!(portable.contains(&b), "{a} and {b}, periodic {}", domain.periodic_sides);
+                    }
+                }
+                passed += portable.len();
+            }
+            // About four a particle are within reach (both ways round): the test is not wide.
+            assert!(passed < 6 * state.len(), "{passed} candidates passed");
         }
     }
 }
