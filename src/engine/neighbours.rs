@@ -737,18 +737,25 @@ mod tests {
         pairs
     }
 
+    /// Every third particle of the adhesive bench bed (polydisperse, in contact, within the
+    /// cutoff and beyond), as it is between walls and shifted by half a box across periodic
+    /// sides: the exhaustive searches over it stay quick.
+    fn bench_bed_between_walls_and_across_periodic_sides() -> (Model, [(State, Domain); 2]) {
+        let (scene, model, particles) = adhesive_bench_bed();
+        let particles: Vec<_> = particles.into_iter().step_by(3).collect();
+        let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
+        let mut shifted = sim.state.clone();
+        let periodic = across_periodic_sides(&mut shifted.kinematics, &sim.domain);
+        (model, [(sim.state, sim.domain), (shifted, periodic)])
+    }
+
     /// The cell search with its pruning of far cells finds exactly the pairs of the exhaustive
     /// search, on the adhesive bench bed (polydisperse, walls) and on the same bed shifted by
     /// half a box across periodic sides, for a small and a large skin.
     #[test]
     fn the_list_holds_exactly_the_pairs_within_reach() {
-        let (scene, model, particles) = adhesive_bench_bed();
-        // Every third particle: the exhaustive search stays quick.
-        let particles: Vec<_> = particles.into_iter().step_by(3).collect();
-        let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
-        let mut shifted = sim.state.clone();
-        let periodic = across_periodic_sides(&mut shifted.kinematics, &sim.domain);
-        for (state, domain) in [(&sim.state, &sim.domain), (&shifted, &periodic)] {
+        let (model, beds) = bench_bed_between_walls_and_across_periodic_sides();
+        for (state, domain) in &beds {
             for skin in [0.1e-6, 3e-6] {
                 let mut state = state.clone();
                 let mut list = NeighbourList::new(skin);
@@ -772,13 +779,9 @@ mod tests {
     /// across periodic sides, each particle tested against all the others.
     #[test]
     fn both_forms_of_the_candidate_test_pass_the_same_candidates_and_every_pair_within_reach() {
-        let (scene, model, particles) = adhesive_bench_bed();
-        let particles: Vec<_> = particles.into_iter().step_by(3).collect();
-        let sim = Simulation::new(&scene, model.clone(), &particles).unwrap();
-        let mut shifted = sim.state.clone();
-        let periodic = across_periodic_sides(&mut shifted.kinematics, &sim.domain);
+        let (model, beds) = bench_bed_between_walls_and_across_periodic_sides();
         let skin = 1e-6;
-        for (state, domain) in [(&sim.state, &sim.domain), (&shifted, &periodic)] {
+        for (state, domain) in &beds {
             let centres = Centres::new(state, domain);
             let everyone = [(0, state.len() as u32)];
             let mut passed = 0;
