@@ -161,7 +161,8 @@ impl Grid {
 
     /// The memory order by cell, then id (new index -> old index), and where each cell's
     /// members start in it. A counting sort over the particles taken in id order: ties
-    /// within a cell come out by id without a comparison, in time linear in the particles.
+    /// within a cell come out by id without a comparison, in time linear in the particles
+    /// (the ids are 0..n, the insertion order).
     fn order(&self, state: &State) -> (Vec<u32>, Vec<u32>) {
         let n = state.len();
         let cell: Vec<u32> = state.kinematics.iter().map(|k| self.linear(self.cell_of(k.position())) as u32).collect();
