@@ -4,14 +4,14 @@
 //! sit close in memory, and caches per pair what depends only on the pair: the stiffness, the
 //! damping and the adhesive force held in contact (Eq 26, 27 and PHYSICS.md item 7).
 //!
-//! The search sweeps each particle's neighbour cells as a few ranges of memory and tests the
-//! candidates in f32, eight at a time ([`Centres`]), then in f64 only those that pass: it
-//! finds exactly the pairs of a search in f64 alone, and the list is the same, bit for bit.
-//!
 //! Those three are kept in f32, rounded once when the pair enters the list (a relative 6e-8,
 //! far below what the material data are known to), and widened exactly where they are used:
 //! in f64 the adhesive bench bed's step touched more than a 2 MiB L2 holds, and every pass
 //! over it missed that cache. A constant contact law is kept once, in f64.
+//!
+//! The search sweeps each particle's neighbour cells as a few ranges of memory and tests the
+//! candidates in f32, eight at a time (`Centres`), then in f64 only those that pass: it
+//! finds exactly the pairs of a search in f64 alone, and the list is the same, bit for bit.
 
 use super::domain::Domain;
 use super::state::{Kinematics, State};
@@ -281,10 +281,12 @@ const LANES: usize = 8;
 
 /// The centres and radii in f32, one array each, in memory order and padded by [`LANES`]: the
 /// candidate search tests [`LANES`] candidates at a time with vector instructions, and tests
-/// exactly, in f64, only those that pass. Most candidates are far, and the f64 test took most
-/// of a rebuild. The f32 test is widened to pass every pair the exact one passes: by a
-/// relative 1e-5 and by sixteen roundings of the largest coordinate, against an error of the
-/// f32 distance below seven.
+/// exactly, in f64, only those that pass. Most candidates are far, and the search testing each
+/// in f64 took more than half of a rebuild (1.6-2.3 of 3.0-3.5 ms on the compacting adhesive
+/// bench bed, timed phase by phase). The f32 test is widened to pass every pair the exact one
+/// passes: by a relative 1e-5 and by sixteen roundings of the largest coordinate, where the
+/// f32 distance is off by less than seven (each coordinate, its difference and the box size
+/// rounded once; the sums and squares add a relative 4e-7).
 struct Centres {
     x: Vec<f32>,
     y: Vec<f32>,
