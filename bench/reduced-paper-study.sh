@@ -109,7 +109,7 @@ mean = lambda xs: sum(xs) / len(xs)
 se = lambda xs: math.sqrt(sum((x - mean(xs)) ** 2 for x in xs) / (len(xs) - 1) / len(xs)) if len(xs) > 1 else float("nan")
 ref_wall = mean([r[0]["wall_time_s"] for r in ref])
 # Seed-to-seed spread of the reference: what a different random packing alone changes.
-spread = [math.sqrt(sum((r[1][l] - mean([q[1][l] for q in ref])) ** 2 for r in ref) / (n - 1)) for l in range(levels)]
+spread = [math.sqrt(sum((r[1][l] - mean([q[1][l] for q in ref])) ** 2 for r in ref) / (n - 1)) if n > 1 else float("nan") for l in range(levels)]
 rows = []
 for name in sorted(names, key=lambda n: n != "reference"):
     rs = runs(name)
