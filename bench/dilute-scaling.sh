@@ -40,10 +40,5 @@ for case in "${cases[@]}"; do
   read -r n steps <<< "$case"
   scene "$n"
   "$cemdem" bench "$work/dilute-$n.toml" --no-record --threads 1 --steps "$steps" --json > "$work/bench-$n.json"
-  python3 - "$work/bench-$n.json" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-u = d["us_per_step"]
-print(f"| {d['particles']:,} | {d['steps']:,} | {d['particle_steps_per_s']:.3e} | {u['neighbours']:.0f}, {u['forces']:.0f}, {u['integration']:.0f} | {d['pairs_per_particle']:.2f} | {d['engine_bytes_per_particle']:.0f} | {d['peak_rss_bytes_per_particle']:.0f} |")
-PY
+  python3 bench/table-row.py "$work/bench-$n.json" --rss
 done

@@ -45,12 +45,7 @@ for case in "${cases[@]}"; do
   read -r nx ny steps <<< "$case"
   tile "$nx" "$ny"
   "$cemdem" bench "$work/bed-${nx}x${ny}.toml" --no-record --threads 1 --steps "$steps" --json > "$work/bench-${nx}x${ny}.json"
-  python3 - "$work/bench-${nx}x${ny}.json" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-u = d["us_per_step"]
-print(f"| {d['particles']:,} | {d['steps']:,} | {d['particle_steps_per_s']:.3e} | {u['neighbours']:.0f}, {u['forces']:.0f}, {u['integration']:.0f} | {d['pairs_per_particle']:.2f} | {d['engine_bytes_per_particle']:.0f} |")
-PY
+  python3 bench/table-row.py "$work/bench-${nx}x${ny}.json"
 done
 
 echo
