@@ -307,9 +307,10 @@ const WIDEN: f32 = 1e-5;
 
 impl Centres {
     fn new(state: &State, domain: &Domain) -> Centres {
-        let lane = |f: &dyn Fn(&Kinematics) -> f32| -> Vec<f32> {
+        // Generic, not a closure over `&dyn Fn`: one indirect call per particle and array.
+        fn lane(state: &State, f: impl Fn(&Kinematics) -> f32) -> Vec<f32> {
             state.kinematics.iter().map(f).chain(std::iter::repeat_n(0.0, LANES)).collect()
-        };
+        }
         let largest = state
             .kinematics
             .iter()
@@ -321,10 +322,10 @@ impl Centres {
             [f32::INFINITY; 2]
         };
         Centres {
-            x: lane(&|k| k.position[0] as f32),
-            y: lane(&|k| k.position[1] as f32),
-            z: lane(&|k| k.position[2] as f32),
-            r: lane(&|k| k.radius() as f32 * (1.0 + WIDEN)),
+            x: lane(state, |k| k.position[0] as f32),
+            y: lane(state, |k| k.position[1] as f32),
+            z: lane(state, |k| k.position[2] as f32),
+            r: lane(state, |k| k.radius() as f32 * (1.0 + WIDEN)),
             half,
             size: [domain.size.x as f32, domain.size.y as f32],
             margin: 16.0 * f32::EPSILON * largest as f32,
