@@ -11,7 +11,7 @@
 #     over the levels, and the mean over the lowest three (the paper's bed).
 # Runs are kept in recordings/study/ and reused when their command is unchanged; delete that
 # folder after changing the engine. The table goes to stdout and recordings/study/study.json,
-# the plot to docs/speed-vs-error.png (needs matplotlib).
+# the plot to docs/speed-vs-error.png (examples/speed_vs_error_plot.rs).
 #
 # With `no-adhesion` the same study runs without van der Waals and double layer (the paper's
 # comparison run), into recordings/study-no-adhesion/ and docs/speed-vs-error-no-adhesion.png.
@@ -92,9 +92,9 @@ for entry in "${options[@]}"; do
   done
 done
 
-python3 - "$work" "$seeds" "$plot" "${names[@]}" <<'PY'
+python3 - "$work" "$seeds" "${names[@]}" <<'PY'
 import json, math, os, sys
-work, n, plot, names = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:]
+work, n, names = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
 load = lambda path: json.load(open(path))
 def runs(name):
     out = []
@@ -136,7 +136,9 @@ for name in sorted(names, key=lambda n: n != "reference"):
         "mean_coordination": mean([r[0]["mean_coordination"] for r in rs]),
         "aborted": sum(1 for r in rs if r[0]["end"].startswith("aborted")),
     })
-json.dump({"seeds": n, "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}, open(f"{work}/study.json", "w"), indent=1)
+# JSON has no NaN: a study of one seed writes its missing standard errors as null.
+clean = lambda v: None if isinstance(v, float) and math.isnan(v) else [clean(x) for x in v] if isinstance(v, list) else {k: clean(x) for k, x in v.items()} if isinstance(v, dict) else v
+json.dump(clean({"seeds": n, "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}), open(f"{work}/study.json", "w"), indent=1)
 print(f"{n} seeds; reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
 print(f"{'option':<28} {'dt [s]':>9} {'wall [s]':>9} {'speed-up':>8} {'Eq 23 err':>9} {'max level dphi':>16} {'lowest 3 dphi':>16} {'Z':>5}")
 for r in rows:
@@ -144,30 +146,6 @@ for r in rows:
     print(f"{r['option']:<28} {r['dt_s']:>9.3e} {r['wall_time_s']:>9.1f} {r['speed_up']:>8.1f} {eq23} "
           f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
           + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
-try:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-except ImportError:
-    print("matplotlib not installed: no plot (pip install matplotlib)")
-    sys.exit(0)
-with_eq23 = all(r["overlap_history_error"] is not None for r in rows)
-fig, axes = plt.subplots(1, 2 if with_eq23 else 1, figsize=(11 if with_eq23 else 5.8, 4.2), squeeze=False)
-a = axes[0][0]
-for r in rows:
-    a.errorbar(r["speed_up"], abs(r["max_level_error"]), yerr=r["max_level_error_se"], fmt="o", capsize=3)
-    a.annotate(r["option"], (r["speed_up"], abs(r["max_level_error"])), fontsize=7, xytext=(4, 3), textcoords="offset points")
-a.axhline(0.01, color="grey", ls="--", lw=0.8)
-a.set_xscale("log"); a.set_xlabel("speed-up over the paper's settings"); a.set_ylabel("|packing error|, worst level (paired, +- s.e.)")
-a.set_title(f"(b) packing profile, reduced paper scene{'' if with_eq23 else ' without adhesion'}, {n} seeds")
-if with_eq23:
-    b = axes[0][1]
-    for r in rows:
-        b.plot(r["speed_up"], max(r["overlap_history_error"], 1e-4), "o")
-        b.annotate(r["option"], (r["speed_up"], max(r["overlap_history_error"], 1e-4)), fontsize=7, xytext=(4, 3), textcoords="offset points")
-    b.set_xscale("log"); b.set_yscale("log"); b.set_xlabel("speed-up over the paper's settings"); b.set_ylabel("overlap history error / final overlap")
-    b.set_title("(a) finest pair against Eq 23")
-fig.tight_layout()
-fig.savefig(plot, dpi=110)
-print(f"plot: {plot}")
 PY
+title="Speed against error, reduced paper scene$([ "$variant" = no-adhesion ] && echo " without adhesion"), $seeds seeds"
+cargo run --release --quiet --example speed_vs_error_plot -- "$work/study.json" "$plot" "$title"
