@@ -147,5 +147,5 @@ for r in rows:
           f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
           + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
 PY
-title="Speed against error, reduced paper scene$([ "$variant" = no-adhesion ] && echo " without adhesion"), $seeds seeds"
+title="Speed against error, reduced paper scene${variant:+ without adhesion}, $seeds seeds"
 cargo run --release --quiet --example speed_vs_error_plot -- "$work/study.json" "$plot" "$title"
