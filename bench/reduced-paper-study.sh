@@ -20,10 +20,22 @@
 # finest pair's restitution is far from e (BENCHMARKS.md). It has no Eq 23 column: Eq 23 is the
 # adhesive pair's history, the same for both runs at the same dt and floor.
 #
-#   bash bench/reduced-paper-study.sh [seeds] [no-adhesion]    (BENCHMARKS.md: 6)
+# Seeds are 1..N, or A-B for the seeds A to B. OPTIONS="floor-1x reference" runs only those
+# options (the reference always runs: the errors are differences to it), for example to add
+# seeds to one option's statistics without running the others again.
+#
+#   bash bench/reduced-paper-study.sh [N | A-B] [no-adhesion]    (BENCHMARKS.md: 6, and 7-22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-4}
+case "$seeds" in
+  *-*) first=${seeds%-*} last=${seeds#*-} ;;
+  *) first=1 last=$seeds ;;
+esac
+if ! [[ "$first" =~ ^[0-9]+$ && "$last" =~ ^[0-9]+$ ]] || [ "$first" -lt 1 ] || [ "$last" -lt "$first" ]; then
+  echo "seeds: give N (seeds 1 to N) or A-B with 1 <= A <= B, not '$seeds'" >&2
+  exit 2
+fi
 variant=${2:-}
 cemdem=${CEMDEM:-./target/release/cemdem}
 [ -x "$cemdem" ] || cargo build --release
@@ -58,7 +70,7 @@ options=(
   "reference|"
 )
 else
-  echo "usage: bash bench/reduced-paper-study.sh [seeds] [no-adhesion]" >&2
+  echo "usage: bash bench/reduced-paper-study.sh [N | A-B] [no-adhesion]" >&2
   exit 2
 fi
 mkdir -p "$work"
@@ -66,6 +78,9 @@ mkdir -p "$work"
 names=()
 for entry in "${options[@]}"; do
   name=${entry%%|*}
+  if [ -n "${OPTIONS:-}" ] && [ "$name" != reference ] && ! [[ " $OPTIONS " == *" $name "* ]]; then
+    continue
+  fi
   sets=()
   sets=(${common[@]+"${common[@]}"})
   for s in ${entry#*|}; do sets+=(--set "$s"); done
@@ -73,7 +88,7 @@ for entry in "${options[@]}"; do
   if [ -z "$variant" ]; then
     "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
   fi
-  for seed in $(seq 1 "$seeds"); do
+  for seed in $(seq "$first" "$last"); do
     base="$work/$name-$seed"
     cmd="$cemdem run $scene --set seed=$seed ${sets[*]} --threads 1 --quiet --json"
     if [ -f "$base.replay.json" ] && [ "$(cat "$base.cmd" 2>/dev/null)" = "$cmd" ]; then
@@ -92,13 +107,14 @@ for entry in "${options[@]}"; do
   done
 done
 
-python3 - "$work" "$seeds" "${names[@]}" <<'PY'
+python3 - "$work" "$first" "$last" "${names[@]}" <<'PY'
 import json, math, os, sys
-work, n, names = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+work, first, last, names = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
+n = last - first + 1
 load = lambda path: json.load(open(path))
 def runs(name):
     out = []
-    for s in range(1, n + 1):
+    for s in range(first, last + 1):
         run = load(f"{work}/{name}-{s}.json")
         phi = [l["packing_density"] for l in load(f"{work}/{name}-{s}.replay.json")["levels"]]
         out.append((run, phi))
@@ -138,8 +154,8 @@ for name in sorted(names, key=lambda n: n != "reference"):
     })
 # JSON has no NaN: a study of one seed writes its missing standard errors as null.
 clean = lambda v: None if isinstance(v, float) and math.isnan(v) else [clean(x) for x in v] if isinstance(v, list) else {k: clean(x) for k, x in v.items()} if isinstance(v, dict) else v
-json.dump(clean({"seeds": n, "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}), open(f"{work}/study.json", "w"), indent=1)
-print(f"{n} seeds; reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
+json.dump(clean({"seeds": list(range(first, last + 1)), "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}), open(f"{work}/study.json", "w"), indent=1)
+print(f"{n} seeds ({first}-{last}); reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
 print(f"{'option':<28} {'dt [s]':>9} {'wall [s]':>9} {'speed-up':>8} {'Eq 23 err':>9} {'max level dphi':>16} {'lowest 3 dphi':>16} {'Z':>5}")
 for r in rows:
     eq23 = f"{r['overlap_history_error']:>9.2e}" if r["overlap_history_error"] is not None else f"{'-':>9}"
@@ -147,5 +163,8 @@ for r in rows:
           f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
           + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
 PY
-title="Speed against error, reduced paper scene${variant:+ without adhesion}, $seeds seeds"
+# A study of some options only is drawn beside its runs, not over the full study's plot.
+[ -n "${OPTIONS:-}" ] && plot="$work/speed-vs-error.png"
+[ "$first" = 1 ] && seed_label="$last seeds" || seed_label="seeds $first-$last"
+title="Speed against error, reduced paper scene${variant:+ without adhesion}, $seed_label"
 cargo run --release --quiet --example speed_vs_error_plot -- "$work/study.json" "$plot" "$title"
