@@ -127,15 +127,18 @@ se = lambda xs: math.sqrt(sum((x - mean(xs)) ** 2 for x in xs) / (len(xs) - 1) /
 ref_wall = mean([r[0]["wall_time_s"] for r in ref])
 # Seed-to-seed spread of the reference: what a different random packing alone changes.
 spread = [math.sqrt(sum((r[1][l] - mean([q[1][l] for q in ref])) ** 2 for r in ref) / (n - 1)) if n > 1 else float("nan") for l in range(levels)]
+stopped = lambda run: run[0]["end"].startswith("aborted")
 rows = []
 for name in sorted(names, key=lambda n: n != "reference"):
     rs = runs(name)
     wall = mean([r[0]["wall_time_s"] for r in rs])
-    diffs = [[o[1][l] - r[1][l] for o, r in zip(rs, ref)] for l in range(levels)]
+    # A run the watchdog stopped ends early: its packing is not the 1 s packing of its seed, so
+    # the pair is left out of the errors (and counted).
+    pairs = [(o, r) for o, r in zip(rs, ref) if not stopped(o) and not stopped(r)]
+    diffs = [[o[1][l] - r[1][l] for o, r in pairs] for l in range(levels)]
     per_level = [(mean(d), se(d)) for d in diffs]
     worst = max(range(levels), key=lambda l: abs(per_level[l][0]))
-    low = [mean([mean(d[:3]) for d in zip(*diffs)])]
-    low_se = se([mean(d[:3]) for d in zip(*diffs)])
+    bed = [mean(d[:3]) for d in zip(*diffs)]
     eq23_path = f"{work}/{name}.eq23.json"
     eq23 = load(eq23_path)["max_overlap_error_relative"] if os.path.exists(eq23_path) else None
     rows.append({
@@ -148,10 +151,11 @@ for name in sorted(names, key=lambda n: n != "reference"):
         "packing_error_per_level_se": [e for _, e in per_level],
         "max_level_error": per_level[worst][0],
         "max_level_error_se": per_level[worst][1],
-        "lowest_three_error": low[0],
-        "lowest_three_error_se": low_se,
+        "lowest_three_error": mean(bed),
+        "lowest_three_error_se": se(bed),
         "mean_coordination": mean([r[0]["mean_coordination"] for r in rs]),
-        "aborted": sum(1 for r in rs if r[0]["end"].startswith("aborted")),
+        "pairs": len(pairs),
+        "pairs_left_out": n - len(pairs),
     })
 # JSON has no NaN: a study of one seed writes its missing standard errors as null.
 clean = lambda v: None if isinstance(v, float) and math.isnan(v) else [clean(x) for x in v] if isinstance(v, list) else {k: clean(x) for k, x in v.items()} if isinstance(v, dict) else v
@@ -162,7 +166,7 @@ for r in rows:
     eq23 = f"{r['overlap_history_error']:>9.2e}" if r["overlap_history_error"] is not None else f"{'-':>9}"
     print(f"{r['option']:<28} {r['dt_s']:>9.3e} {r['wall_time_s']:>9.1f} {r['speed_up']:>8.1f} {eq23} "
           f"{r['max_level_error']:>+8.4f}+-{r['max_level_error_se']:.4f} {r['lowest_three_error']:>+8.4f}+-{r['lowest_three_error_se']:.4f} {r['mean_coordination']:>5.2f}"
-          + (f"  ({r['aborted']} of {n} runs stopped by the watchdog)" if r["aborted"] else ""))
+          + (f"  ({r['pairs_left_out']} of {n} pairs left out: a run stopped by the watchdog)" if r["pairs_left_out"] else ""))
 PY
 # A study of some options only is drawn beside its runs, not over the full study's plot.
 [ -n "${OPTIONS:-}" ] && plot="$work/speed-vs-error.png"
