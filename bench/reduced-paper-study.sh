@@ -65,6 +65,7 @@ options=(
   "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
   "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9"
   "floor-0.5x|time.stokes_time_floor_s=2.04e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9"
+  "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
   "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
   "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
   "mass-100|time.mass_scale=100 time.dt_s="

@@ -8,12 +8,13 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
-use crate::engine::integrate::{max_stable_step, mean_restitution_at_step};
+use crate::engine::integrate::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
 use crate::physics::material::{Fluid, Material};
 use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
+use crate::scene::schema::DampingVelocity;
 use crate::scene::{CutoffRule, Scene};
 use std::f64::consts::PI;
 
@@ -49,28 +50,35 @@ pub struct DampedLimit {
     pub description: String,
     /// Largest stable dt [s] (engine::integrate::max_stable_step).
     pub step: f64,
+    /// Largest stable dt of the highest mode of a close-packed cluster of such contacts [s]
+    /// (engine::integrate::cluster_stable_step).
+    pub cluster_step: f64,
     /// Natural frequency sqrt(k / m_eff) [1/s].
     pub omega0: f64,
     pub damping_ratio: f64,
     pub collision_time: f64,
     /// The restitution the contact law asks for (Eq 27) [-].
     pub restitution: f64,
+    /// `time.damping_velocity`'s weight of the last half kick [-].
+    pub prediction: f64,
 }
 
 impl DampedLimit {
     /// The restitution the integrator gives this contact at `dt` [s], averaged over entrance
     /// phases (engine::integrate::restitution_at_step).
     pub fn restitution_at(&self, dt: f64) -> f64 {
-        mean_restitution_at_step(self.omega0 * dt, self.damping_ratio)
+        mean_restitution_at_step(self.omega0 * dt, self.damping_ratio, self.prediction)
     }
 
     fn offer(&mut self, description: impl FnOnce() -> String, contact: &SpringDashpot, m_eff: f64) {
         let (omega0, zeta) = contact.frequency_and_damping_ratio(m_eff);
-        let step = max_stable_step(omega0, zeta);
+        let step = max_stable_step(omega0, zeta, self.prediction);
         if step < self.step {
             *self = DampedLimit {
                 description: description(),
                 step,
+                cluster_step: cluster_stable_step(omega0, zeta, self.prediction),
+                prediction: self.prediction,
                 omega0,
                 damping_ratio: zeta,
                 collision_time: contact.collision_time(m_eff),
@@ -128,6 +136,8 @@ pub struct Model {
     pub mass_scale: f64,
     /// Least Stokes relaxation time the inertia is raised to [s]: `time.stokes_time_floor_s`.
     pub stokes_time_floor: Option<f64>,
+    /// The velocity the damping and the drag see: `time.damping_velocity`.
+    pub damping_velocity: DampingVelocity,
     /// min t_c / c over the scene's pairs and walls [s].
     pub dt_stable: f64,
     pub critical: CriticalPair,
@@ -173,11 +183,14 @@ impl Model {
             safety_factor: spec.time.safety_factor.unwrap_or(10.0),
             mass_scale: spec.time.mass_scale.unwrap_or(1.0),
             stokes_time_floor: spec.time.stokes_time_floor_s,
+            damping_velocity: spec.time.damping_velocity,
             dt_stable: f64::INFINITY,
             critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
             damped_limit: DampedLimit {
                 description: String::new(),
                 step: f64::INFINITY,
+                cluster_step: f64::INFINITY,
+                prediction: spec.time.damping_velocity.prediction(),
                 omega0: 0.0,
                 damping_ratio: 0.0,
                 collision_time: f64::INFINITY,
@@ -322,6 +335,28 @@ impl Model {
             limit.step,
             0.1 * REBOUND_TOLERANCE,
             c_good.map_or("(none up to 1000)".into(), |c| format!("{c}, dt = {:.4e} s", limit.collision_time / c)),
+        ))
+    }
+
+    /// A warning when dt exceeds the stable step of a close-packed cluster of the stiffest
+    /// damped contact: one contact is stable there, a dense cluster of them can flip (a mode
+    /// that changes sign every step and grows until particles are thrown out).
+    pub fn cluster_warning(&self) -> Option<String> {
+        let limit = &self.damped_limit;
+        if !(limit.cluster_step.is_finite() && self.dt > limit.cluster_step) {
+            return None;
+        }
+        let remedy = if limit.prediction > 0.0 {
+            let half = cluster_stable_step(limit.omega0, limit.damping_ratio, 0.0);
+            format!("time.damping_velocity = \"half_step\" raises that limit to {half:.4e} s")
+        } else {
+            "lower time.dt_s or raise time.safety_factor".to_string()
+        };
+        Some(format!(
+            "dt = {:.4e} s exceeds {:.4e} s, the stable step of the highest mode of a close-packed cluster with the stiffest \
+             damped contact ({}): one such contact is stable, but a dense cluster of them can flip sign every step and \
+             throw particles out (a worst case: clusters of unequal spheres hold longer); {remedy}",
+            self.dt, limit.cluster_step, limit.description
         ))
     }
 

@@ -135,7 +135,7 @@ pub fn run(
         archive,
         live,
     )?;
-    if let Some(warning) = sim.model.rebound_warning() {
+    for warning in sim.model.rebound_warning().into_iter().chain(sim.model.cluster_warning()) {
         event(EventKind::Warning, warning, sim, archive, live)?;
     }
     let (initial, a, b) = watchdog::largest_overlap(sim);

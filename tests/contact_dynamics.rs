@@ -109,14 +109,17 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
 
 /// Stable is not accurate: near the integrator's stability limit the engine's rebound is the
 /// scheme's own (engine::integrate::restitution_at_step, to rounding), far from e = 0.01, and a
-/// run at such a step is warned; at c = 50 it is within 5 % of e and no warning is given.
+/// run at such a step is warned; at c = 50 it is within 5 % of e and no warning is given. With
+/// the half-step damping velocity the engine's rebound is that scheme's too: more damped, 0.004
+/// at c = 50.
 #[test]
 fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
     let (r, v, gap, e) = (1e-6, 1e-3, 1e-9, 0.01);
-    for c in [10.0, 12.0, 50.0] {
+    for (c, damping_velocity) in [(10.0, "predicted"), (12.0, "predicted"), (50.0, "predicted"), (50.0, "half_step")] {
         let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
         let contact = format!("[contact]\nrestitution = {e}");
-        let path = pair_scene("rebound", r, r, gap, &forces, &contact, &format!("safety_factor = {c}"));
+        let time = format!("safety_factor = {c}\ndamping_velocity = \"{damping_velocity}\"");
+        let path = pair_scene("rebound", r, r, gap, &forces, &contact, &time);
         let (_, mut sim) = simulation(&path);
         let inter = sim.model.contact(0, 0, r, r).unwrap();
         let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);
@@ -142,11 +145,14 @@ fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
                 break;
             }
         }
-        let scheme = cemdem::engine::integrate::restitution_at_step(omega0 * dt, zeta, phase);
-        eprintln!("c = {c}: rebound {rebound:.5}, the scheme's {scheme:.5}, e = {e}");
+        let prediction = sim.model.damping_velocity.prediction();
+        let scheme = cemdem::engine::integrate::restitution_at_step(omega0 * dt, zeta, phase, prediction);
+        eprintln!("c = {c}, {damping_velocity}: rebound {rebound:.5}, the scheme's {scheme:.5}, e = {e}");
         assert_relative_eq!(rebound, scheme, max_relative = 1e-6);
         let warning = sim.model.rebound_warning();
-        if c < 11.0 {
+        if damping_velocity == "half_step" {
+            assert!((0.003..0.005).contains(&rebound), "half step, c = {c}: rebound {rebound}");
+        } else if c < 11.0 {
             assert!(rebound > 0.1, "c = {c}: rebound {rebound}");
             let text = warning.expect("a warning at c = 10");
             assert!(text.contains("instead of 0.010") && text.contains("from c = "), "{text}");

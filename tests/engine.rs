@@ -371,3 +371,61 @@ fn a_time_step_beyond_the_damped_contact_stability_is_refused() {
     assert!(err.contains("time.dt_s: dt = 9e-8 s exceeds"), "{err}");
     assert!(with(&["time.safety_factor=10", "time.dt_s="]).is_ok());
 }
+
+/// A close-packed block of 108 equal spheres held at their adhesive equilibrium overlap (R/4),
+/// no gravity or drag, started from a small deterministic jitter: run at `factor` times the
+/// stable step of a close-packed cluster (engine::integrate::cluster_stable_step, the
+/// predicted velocity's), with the given damping velocity. The largest speed at the end [m/s].
+fn close_packed_block_speed(factor: f64, damping_velocity: &str, steps: u64) -> f64 {
+    let r = 1e-6;
+    let a = 1.75 * r * std::f64::consts::SQRT_2; // cube edge of the FCC cell: neighbours at 1.75 R
+    let mut rows = Vec::new();
+    let mut seed = 12345u64;
+    let mut jitter = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3 * r
+    };
+    for (i, j, k) in (0..3).flat_map(|i| (0..3).flat_map(move |j| (0..3).map(move |k| (i, j, k)))) {
+        for b in [[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]] {
+            let p = [(i as f64 + b[0]) * a, (j as f64 + b[1]) * a, (k as f64 + b[2]) * a];
+            rows.push(([10e-6 + p[0] + jitter(), 10e-6 + p[1] + jitter(), 10e-6 + p[2] + jitter()], r, 1));
+        }
+    }
+    let body = |dt: Option<f64>| {
+        format!(
+            "[box]\nsize_um = [30.0, 30.0, 30.0]\n[start]\ncsv = \"start.csv\"\n[forces]\ngravity = false\ndrag = false\n\
+             [time]\nduration_s = 1.0\ndamping_velocity = \"{damping_velocity}\"\n{}",
+            // The explicit step may exceed t_w / 10 of the well outside contact, which no
+            // pair of the block visits.
+            dt.map_or(String::new(), |dt| format!("dt_s = {dt:e}\nsafety_factor = 5.0\n"))
+        )
+    };
+    let probe = write_scene("close-packed", &body(None), Some(&csv(&rows)));
+    let predicted = common::load(&probe).1.damped_limit;
+    let cluster = cemdem::engine::integrate::cluster_stable_step(predicted.omega0, predicted.damping_ratio, 1.0);
+    let path = write_scene("close-packed", &body(Some(factor * cluster)), Some(&csv(&rows)));
+    let (_, mut sim) = simulation(&path);
+    run_steps(&mut sim, steps);
+    (0..sim.state.len())
+        .map(|i| sim.state.velocity[i].length())
+        .fold(0.0, |m, v| if v.is_finite() { m.max(v) } else { f64::INFINITY })
+}
+
+/// The flip mode of a dense cluster (engine::integrate, BENCHMARKS.md "Flip mode of damped
+/// clusters"): every contact of the block is within its own damped limit (at 0.35 of it at 1.3
+/// times the bound), yet
+/// with the predicted velocity the block's highest mode grows just above the close-packed bound
+/// and decays below it. The 108-sphere block's own mode factor is 3.57, not 4, so it holds a
+/// little above the bound: to 1.1 times it, flipping from 1.2 (measured). The half-step velocity
+/// holds the same step, and flips only near its own bound, 1.89 times as large (2.2 here).
+#[test]
+fn a_close_packed_cluster_flips_above_its_bound_and_the_half_step_holds_it() {
+    let calm = close_packed_block_speed(0.9, "predicted", 4000);
+    let flipped = close_packed_block_speed(1.3, "predicted", 4000);
+    let held = close_packed_block_speed(1.3, "half_step", 4000);
+    let half_step_flipped = close_packed_block_speed(2.4, "half_step", 4000);
+    assert!(calm < 1e-9, "0.9 x the bound, predicted: {calm} m/s");
+    assert!(flipped > 1e-2, "1.3 x the bound, predicted: {flipped} m/s");
+    assert!(held < 1e-9, "1.3 x the bound, half step: {held} m/s");
+    assert!(half_step_flipped > 1e-2, "2.4 x the bound, half step: {half_step_flipped} m/s");
+}

@@ -43,14 +43,20 @@ fn every_hard_scene_runs_clean_within_its_bounds() {
             .filter(|e| e["kind"] == "warning")
             .map(|e| e["message"].as_str().unwrap())
             .collect();
-        let expected = match name.as_str() {
-            "inserted-overlap" => Some("start overlapping"),
-            "rebound-at-stability-limit" => Some("rebounds with e = "),
-            _ => None,
+        // Every scene at the step Eq 28 gives with the predicted damping velocity exceeds the
+        // close-packed cluster's bound (the paper's scenes too): said at the start. The
+        // close-packed block, which would flip there, takes the half step and holds; it starts
+        // at its adhesive equilibrium overlap, R/4, which is said too.
+        let cluster = "close-packed cluster";
+        let expected: &[&str] = match name.as_str() {
+            "inserted-overlap" => &["start overlapping"],
+            "rebound-at-stability-limit" => &["rebounds with e = ", cluster],
+            "close-packed-fines" => &["start overlapping"],
+            _ => &[cluster],
         };
-        match expected {
-            Some(text) => assert!(warnings.len() == 1 && warnings[0].contains(text), "{name}: warnings {warnings:?}"),
-            None => assert!(warnings.is_empty(), "{name}: no warning expected, got {warnings:?}"),
+        assert_eq!(warnings.len(), expected.len(), "{name}: warnings {warnings:?}");
+        for text in expected {
+            assert!(warnings.iter().any(|w| w.contains(text)), "{name}: no warning with {text:?} in {warnings:?}");
         }
     }
 }

@@ -1,7 +1,7 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
-use cemdem::engine::integrate::{max_stable_step, mean_restitution_at_step};
+use cemdem::engine::integrate::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
@@ -116,14 +116,19 @@ pub fn main(args: Args) -> Result<ExitCode> {
             model.safety_factor
         );
         let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);
+        let prediction = model.damping_velocity.prediction();
         println!(
             "dt integrator   {:.4e} s (stability limit of the damped contact, damping ratio {zeta:.4}: no c applies)",
-            max_stable_step(omega0, zeta)
+            max_stable_step(omega0, zeta, prediction)
+        );
+        println!(
+            "dt cluster      {:.4e} s (the same for the highest mode of a close-packed cluster of such contacts)",
+            cluster_stable_step(omega0, zeta, prediction)
         );
         println!(
             "restitution     {:.5} (Eq 27); the integrator gives {:.5} at dt = {:.4e} s",
             inter.contact.restitution(inter.effective_mass),
-            mean_restitution_at_step(omega0 * model.dt, zeta),
+            mean_restitution_at_step(omega0 * model.dt, zeta, prediction),
             model.dt
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);

@@ -89,7 +89,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
-    if let Some(warning) = model.rebound_warning() {
+    for warning in model.rebound_warning().into_iter().chain(model.cluster_warning()) {
         eprintln!("{}: warning: {warning}", scene.path.display());
     }
     let threads = args.threads.unwrap_or_else(|| {
@@ -281,6 +281,11 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
             m.damped_limit.step, m.damped_limit.description, m.damped_limit.damping_ratio
         ),
     );
+    put(
+        "damped_cluster_limit",
+        format!("{:e} s (a close-packed cluster of that contact)", m.damped_limit.cluster_step),
+    );
+    put("damping_velocity", format!("{:?}", scene.spec.time.damping_velocity));
     put(
         "damped_contact_restitution_at_dt",
         format!("{:.5} (asked for {:.5})", m.damped_limit.restitution_at(m.dt), m.damped_limit.restitution),

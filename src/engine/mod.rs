@@ -119,7 +119,14 @@ impl Simulation {
         let dt = self.model.dt;
         for s in 0..n {
             let t0 = Instant::now();
-            let moved = integrate::kick_drift(&mut self.state, &self.domain, dt, self.neighbours.reference(), s > 0);
+            let moved = integrate::kick_drift(
+                &mut self.state,
+                &self.domain,
+                dt,
+                self.neighbours.reference(),
+                s > 0,
+                self.model.damping_velocity.prediction(),
+            );
             let t1 = Instant::now();
             if self.neighbours.is_stale(moved) {
                 self.refresh();

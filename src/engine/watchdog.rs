@@ -10,11 +10,11 @@ pub enum Alarm {
     )]
     NonFinite { step: u64, id: u32 },
     #[error(
-        "step {step}: particles {a} and {b} overlap by {ratio:.3} of the smaller radius (limit {limit}); likely cause: a time step too large, an impact too fast for the contact stiffness, or particles inserted overlapping"
+        "step {step}: particles {a} and {b} overlap by {ratio:.3} of the smaller radius (limit {limit}); likely cause: a time step too large (for a contact, or for a dense cluster of damped contacts: see the run's start), an impact too fast for the contact stiffness, or particles inserted overlapping"
     )]
     Overlap { step: u64, a: u32, b: u32, ratio: f64, limit: f64 },
     #[error(
-        "step {step}: particle {id} moves at {speed:e} m/s (limit {limit:e} m/s): runaway kinetic energy; likely cause: a time step too large or an unstable contact"
+        "step {step}: particle {id} moves at {speed:e} m/s (limit {limit:e} m/s): runaway kinetic energy; likely cause: a time step too large for a contact, or for a dense cluster of damped contacts, whose dashpots add (the run's start warns of that; time.damping_velocity = \"half_step\" doubles what the step can take)"
     )]
     Speed { step: u64, id: u32, speed: f64, limit: f64 },
 }

@@ -193,6 +193,33 @@ pub struct TimeSpec {
     /// the largest, while the finest, which set dt, gain most: for the paper mix their inertia
     /// grows about 90-fold and dt 9-fold. Needs `forces.drag`.
     pub stokes_time_floor_s: Option<f64>,
+    /// The velocity the contact damping, the wall damping and the drag see: `"predicted"`
+    /// (default), the end-of-step velocity predicted from the last force, or `"half_step"`, the
+    /// velocity of the half kick itself, as MercuryDPM and LAMMPS. The prediction gives the
+    /// free collision its restitution to 1 % at small steps; the half step lags the damping by
+    /// dt / 2 but doubles the damping the step can take (engine::integrate), which decides
+    /// the stability of dense clusters of damped contacts (BENCHMARKS.md, "Flip mode").
+    #[serde(default)]
+    pub damping_velocity: DampingVelocity,
+}
+
+/// `time.damping_velocity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingVelocity {
+    #[default]
+    Predicted,
+    HalfStep,
+}
+
+impl DampingVelocity {
+    /// The weight of the last force's half kick in the velocity the damping sees [-].
+    pub fn prediction(self) -> f64 {
+        match self {
+            DampingVelocity::Predicted => 1.0,
+            DampingVelocity::HalfStep => 0.0,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
