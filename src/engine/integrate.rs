@@ -141,6 +141,8 @@ pub fn cluster_stable_step(omega0: f64, zeta: f64, prediction: f64) -> f64 {
 /// seeing the velocity of [`max_stable_step`]'s `prediction`: the
 /// rebound speed over the approach speed. `phase` in (0, 1] places the start of the last step
 /// before contact: the gap there is `phase` times the distance the approach covers in a step.
+/// A contact still closed after 100,000 steps counts as stuck, rebound 0 (the half step at
+/// e = 0.01 and c = 10).
 ///
 /// Stability is not accuracy. Near the stability limit one root of the step's map tends to
 /// -1, a mode that flips sign every step and barely decays, and the overdamped contact
@@ -164,7 +166,8 @@ pub fn restitution_at_step(w: f64, zeta: f64, phase: f64, prediction: f64) -> f6
             return v;
         }
     }
-    f64::NAN
+    // Still in contact: the overdamped contact creeps out at no speed worth the name.
+    0.0
 }
 
 /// [`restitution_at_step`] averaged over 32 evenly spaced entrance phases: what a bed of such
@@ -304,9 +307,10 @@ mod tests {
         assert!(near_limit > 0.3, "e = 0.01 at c = 10 rebounds at {near_limit}");
         let at_20 = mean_restitution_at_step(tc / 20.0, zeta, PREDICTED);
         assert!((0.0100..0.0106).contains(&at_20), "e = 0.01 at c = 20: {at_20}");
-        // The half step's lag damps more: 8 % low at c = 400, and at c = 20 the contact all
-        // but sticks (at c = 10 it does not leave within 100,000 steps).
+        // The half step's lag damps more: 8 % low at c = 400; at c = 20 the contact all but
+        // sticks, at c = 10 it does not leave within 100,000 steps.
         let half = |c: f64| mean_restitution_at_step(tc / c, zeta, HALF_STEP);
+        assert_eq!(half(10.0), 0.0);
         assert!((half(2000.0) - 0.01).abs() < 0.0005, "{}", half(2000.0));
         assert!((0.009..0.0095).contains(&half(400.0)), "{}", half(400.0));
         assert!(half(20.0) < 0.001, "{}", half(20.0));
