@@ -59,26 +59,29 @@ pub struct DampedLimit {
     pub collision_time: f64,
     /// The restitution the contact law asks for (Eq 27) [-].
     pub restitution: f64,
-    /// `time.damping_velocity`'s weight of the last half kick [-].
-    pub prediction: f64,
 }
 
 impl DampedLimit {
     /// The restitution the integrator gives this contact at `dt` [s], averaged over entrance
-    /// phases (engine::integrate::restitution_at_step).
-    pub fn restitution_at(&self, dt: f64) -> f64 {
-        mean_restitution_at_step(self.omega0 * dt, self.damping_ratio, self.prediction)
+    /// phases (engine::integrate::restitution_at_step), the damping seeing `velocity`.
+    pub fn restitution_at(&self, dt: f64, velocity: DampingVelocity) -> f64 {
+        mean_restitution_at_step(self.omega0 * dt, self.damping_ratio, velocity.prediction())
     }
 
-    fn offer(&mut self, description: impl FnOnce() -> String, contact: &SpringDashpot, m_eff: f64) {
+    fn offer(
+        &mut self,
+        description: impl FnOnce() -> String,
+        contact: &SpringDashpot,
+        m_eff: f64,
+        velocity: DampingVelocity,
+    ) {
         let (omega0, zeta) = contact.frequency_and_damping_ratio(m_eff);
-        let step = max_stable_step(omega0, zeta, self.prediction);
+        let step = max_stable_step(omega0, zeta, velocity.prediction());
         if step < self.step {
             *self = DampedLimit {
                 description: description(),
                 step,
-                cluster_step: cluster_stable_step(omega0, zeta, self.prediction),
-                prediction: self.prediction,
+                cluster_step: cluster_stable_step(omega0, zeta, velocity.prediction()),
                 omega0,
                 damping_ratio: zeta,
                 collision_time: contact.collision_time(m_eff),
@@ -190,7 +193,6 @@ impl Model {
                 description: String::new(),
                 step: f64::INFINITY,
                 cluster_step: f64::INFINITY,
-                prediction: spec.time.damping_velocity.prediction(),
                 omega0: 0.0,
                 damping_ratio: 0.0,
                 collision_time: f64::INFINITY,
@@ -254,7 +256,12 @@ impl Model {
                             model.critical =
                                 CriticalPair { description: format!("{pair_name} in contact"), collision_time: tc };
                         }
-                        model.damped_limit.offer(|| pair_name.clone(), &c.contact, c.effective_mass);
+                        model.damped_limit.offer(
+                            || pair_name.clone(),
+                            &c.contact,
+                            c.effective_mass,
+                            model.damping_velocity,
+                        );
                         if let Some((gap, k, tw)) = c.well() {
                             if tw < model.critical.collision_time {
                                 model.critical = CriticalPair {
@@ -278,7 +285,7 @@ impl Model {
                 if tc < model.critical.collision_time {
                     model.critical = CriticalPair { description: name(), collision_time: tc };
                 }
-                model.damped_limit.offer(name, &wall, mass);
+                model.damped_limit.offer(name, &wall, mass, model.damping_velocity);
             }
         }
         model.dt_stable = model.critical.collision_time / model.safety_factor;
@@ -319,12 +326,13 @@ impl Model {
         if !limit.step.is_finite() {
             return None;
         }
-        let rebound = limit.restitution_at(self.dt);
+        let rebound = limit.restitution_at(self.dt, self.damping_velocity);
         if (rebound - limit.restitution).abs() <= REBOUND_TOLERANCE {
             return None;
         }
         let c_good = (10..=1000).map(f64::from).find(|c| {
-            (limit.restitution_at(limit.collision_time / c) - limit.restitution).abs() < 0.1 * REBOUND_TOLERANCE
+            (limit.restitution_at(limit.collision_time / c, self.damping_velocity) - limit.restitution).abs()
+                < 0.1 * REBOUND_TOLERANCE
         });
         Some(format!(
             "at dt = {:.4e} s the stiffest contact ({}) rebounds with e = {rebound:.3} instead of {:.3}: the step is stable but \
@@ -346,7 +354,7 @@ impl Model {
         if !(limit.cluster_step.is_finite() && self.dt > limit.cluster_step) {
             return None;
         }
-        let remedy = if limit.prediction > 0.0 {
+        let remedy = if self.damping_velocity == DampingVelocity::Predicted {
             let half = cluster_stable_step(limit.omega0, limit.damping_ratio, 0.0);
             format!("time.damping_velocity = \"half_step\" raises that limit to {half:.4e} s")
         } else {

@@ -285,10 +285,14 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
         "damped_cluster_limit",
         format!("{:e} s (a close-packed cluster of that contact)", m.damped_limit.cluster_step),
     );
-    put("damping_velocity", format!("{:?}", scene.spec.time.damping_velocity));
+    put("damping_velocity", format!("{:?}", m.damping_velocity));
     put(
         "damped_contact_restitution_at_dt",
-        format!("{:.5} (asked for {:.5})", m.damped_limit.restitution_at(m.dt), m.damped_limit.restitution),
+        format!(
+            "{:.5} (asked for {:.5})",
+            m.damped_limit.restitution_at(m.dt, m.damping_velocity),
+            m.damped_limit.restitution
+        ),
     );
     put("stiffness_rule", format!("{:?}", m.rules.stiffness));
     put("damping_rule", format!("{:?}", m.rules.damping));
