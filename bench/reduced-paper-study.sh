@@ -20,22 +20,28 @@
 # finest pair's restitution is far from e (BENCHMARKS.md). It has no Eq 23 column: Eq 23 is the
 # adhesive pair's history, the same for both runs at the same dt and floor.
 #
-# Seeds are 1..N, or A-B for the seeds A to B. OPTIONS="floor-1x reference" runs only those
-# options (the reference always runs: the errors are differences to it), for example to add
-# seeds to one option's statistics without running the others again.
+# Seeds are 1..N, or pieces joined by commas, each a seed A or the seeds A to B as A-B
+# (1-2,7-34). OPTIONS="floor-1x reference" runs only those options (the reference always
+# runs: the errors are differences to it), for example to add seeds to one option's
+# statistics without running the others again.
 #
-#   bash bench/reduced-paper-study.sh [N | A-B] [no-adhesion]    (BENCHMARKS.md: 6, and 7-22)
+#   bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion]    (BENCHMARKS.md: 6, and 7-22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-4}
-case "$seeds" in
-  *-*) first=${seeds%-*} last=${seeds#*-} ;;
-  *) first=1 last=$seeds ;;
-esac
-if ! [[ "$first" =~ ^[0-9]+$ && "$last" =~ ^[0-9]+$ ]] || [ "$first" -lt 1 ] || [ "$last" -lt "$first" ]; then
-  echo "seeds: give N (seeds 1 to N) or A-B with 1 <= A <= B, not '$seeds'" >&2
-  exit 2
-fi
+[[ "$seeds" =~ ^[0-9]+$ ]] && seeds="1-$seeds"
+seed_list=()
+for piece in ${seeds//,/ }; do
+  case "$piece" in
+    *-*) a=${piece%-*} b=${piece#*-} ;;
+    *) a=$piece b=$piece ;;
+  esac
+  if ! [[ "$a" =~ ^[0-9]+$ && "$b" =~ ^[0-9]+$ ]] || [ "$a" -lt 1 ] || [ "$b" -lt "$a" ]; then
+    echo "seeds: give N (seeds 1 to N), or pieces A-B or A joined by commas with 1 <= A <= B, not '$seeds'" >&2
+    exit 2
+  fi
+  seed_list+=($(seq "$a" "$b"))
+done
 variant=${2:-}
 cemdem=${CEMDEM:-./target/release/cemdem}
 [ -x "$cemdem" ] || cargo build --release
@@ -72,7 +78,7 @@ options=(
   "reference|"
 )
 else
-  echo "usage: bash bench/reduced-paper-study.sh [N | A-B] [no-adhesion]" >&2
+  echo "usage: bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion]" >&2
   exit 2
 fi
 mkdir -p "$work"
@@ -90,7 +96,7 @@ for entry in "${options[@]}"; do
   if [ -z "$variant" ]; then
     "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
   fi
-  for seed in $(seq "$first" "$last"); do
+  for seed in "${seed_list[@]}"; do
     base="$work/$name-$seed"
     cmd="$cemdem run $scene --set seed=$seed ${sets[*]} --threads 1 --quiet --json"
     if [ -f "$base.replay.json" ] && [ "$(cat "$base.cmd" 2>/dev/null)" = "$cmd" ]; then
@@ -109,14 +115,14 @@ for entry in "${options[@]}"; do
   done
 done
 
-python3 - "$work" "$first" "$last" "${names[@]}" <<'PY'
+python3 - "$work" "$seeds" "${seed_list[*]}" "${names[@]}" <<'PY'
 import json, math, os, sys
-work, first, last, names = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
-n = last - first + 1
+work, label, seeds, names = sys.argv[1], sys.argv[2], [int(s) for s in sys.argv[3].split()], sys.argv[4:]
+n = len(seeds)
 load = lambda path: json.load(open(path))
 def runs(name):
     out = []
-    for s in range(first, last + 1):
+    for s in seeds:
         run = load(f"{work}/{name}-{s}.json")
         phi = [l["packing_density"] for l in load(f"{work}/{name}-{s}.replay.json")["levels"]]
         out.append((run, phi))
@@ -160,8 +166,8 @@ for name in sorted(names, key=lambda n: n != "reference"):
     })
 # JSON has no NaN: a study of one seed writes its missing standard errors as null.
 clean = lambda v: None if isinstance(v, float) and math.isnan(v) else [clean(x) for x in v] if isinstance(v, list) else {k: clean(x) for k, x in v.items()} if isinstance(v, dict) else v
-json.dump(clean({"seeds": list(range(first, last + 1)), "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}), open(f"{work}/study.json", "w"), indent=1)
-print(f"{n} seeds ({first}-{last}); reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
+json.dump(clean({"seeds": seeds, "reference_spread_per_level": spread, "reference_packing": [mean([r[1][l] for r in ref]) for l in range(levels)], "options": rows}), open(f"{work}/study.json", "w"), indent=1)
+print(f"{n} seeds ({label}); reference seed-to-seed spread per level: " + " ".join(f"{s:.3f}" for s in spread))
 print(f"{'option':<28} {'dt [s]':>9} {'wall [s]':>9} {'speed-up':>8} {'Eq 23 err':>9} {'max level dphi':>16} {'lowest 3 dphi':>16} {'Z':>5}")
 for r in rows:
     eq23 = f"{r['overlap_history_error']:>9.2e}" if r["overlap_history_error"] is not None else f"{'-':>9}"
@@ -171,6 +177,6 @@ for r in rows:
 PY
 # A study of some options only is drawn beside its runs, not over the full study's plot.
 [ -n "${OPTIONS:-}" ] && plot="$work/speed-vs-error.png"
-[ "$first" = 1 ] && seed_label="$last seeds" || seed_label="seeds $first-$last"
+[[ "$seeds" =~ ^1-[0-9]+$ ]] && seed_label="${seeds#1-} seeds" || seed_label="seeds $seeds"
 title="Speed against error, reduced paper scene${variant:+ without adhesion}, $seed_label"
 cargo run --release --quiet --example speed_vs_error_plot -- "$work/study.json" "$plot" "$title"
