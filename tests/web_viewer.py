@@ -51,12 +51,16 @@ try:
             events.append(json.loads(ws.recv()))
         except websocket.WebSocketTimeoutException:
             pass
-    ws.settimeout(30)
+    # The viewer's wasm keeps the page's main thread busy, and on a loaded machine a call into
+    # the page (Runtime.evaluate) waited past 30 s: the title comes from the browser's own list
+    # of targets instead, and the screenshot, which needs only the compositor, gets more time.
+    title = next(t["title"] for t in json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json"))
+                 if t["id"] == page["id"])
+    ws.settimeout(120)
     data = call("Page.captureScreenshot", format="png")["data"]
     open(shot, "wb").write(base64.b64decode(data))
     requested = sorted({e["params"]["request"]["url"].split("/")[2] for e in events
                         if e.get("method") == "Network.requestWillBeSent" and "://" in e["params"]["request"]["url"]})
-    title = call("Runtime.evaluate", expression="document.title")["result"].get("value")
     print(json.dumps({"title": title, "hosts": requested, "requests": sum(e.get("method") == "Network.requestWillBeSent" for e in events)}))
 finally:
     browser.kill()
