@@ -42,6 +42,8 @@ for piece in ${seeds//,/ }; do
   fi
   seed_list+=($(seq "$a" "$b"))
 done
+# A seed named twice would count its pair twice in the statistics.
+seed_list=($(printf '%s\n' "${seed_list[@]}" | sort -nu))
 variant=${2:-}
 cemdem=${CEMDEM:-./target/release/cemdem}
 [ -x "$cemdem" ] || cargo build --release
