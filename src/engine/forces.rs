@@ -35,6 +35,10 @@ trait PairSink {
     /// The CPU must have AVX2, and `k` must be one of the pairs the sink was made for.
     #[cfg(target_arch = "x86_64")]
     unsafe fn put_avx2(&mut self, k: usize, f: std::arch::x86_64::__m256d);
+
+    /// Asks the cache for what [`PairSink::put`] will touch of particle `p`.
+    #[cfg(target_arch = "x86_64")]
+    fn prefetch(&self, p: usize);
 }
 
 /// One thread: each force added to its first particle and taken from its second as it is
@@ -54,6 +58,14 @@ impl<'a> Scatter<'a> {
 }
 
 impl PairSink for Scatter<'_> {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn prefetch(&self, p: usize) {
+        use std::arch::x86_64::*;
+        // SAFETY: a prefetch of any address is harmless; `p` is a particle of the list.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(self.force.as_ptr().wrapping_add(p).cast()) };
+    }
+
     #[inline(always)]
     fn put(&mut self, k: usize, f: DVec4) {
         self.force[self.first[k] as usize] += f;
@@ -87,6 +99,10 @@ struct Slots<'a> {
 }
 
 impl PairSink for Slots<'_> {
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn prefetch(&self, _: usize) {}
+
     #[inline(always)]
     fn put(&mut self, k: usize, f: DVec4) {
         self.block[k - self.first_pair] = f;
@@ -182,6 +198,18 @@ mod avx2 {
 
     pub const LANES: usize = 4;
 
+    /// Pairs ahead whose second particle's records (kinematics and force) the loop asks the
+    /// cache for. A second particle lies up to a plane of cells ahead of the first in memory,
+    /// and the pairs jump between the rows of the stencil, a pattern the hardware prefetchers
+    /// do not follow: on settled beds of 100,000 and 1,000,000 particles the loop waited for
+    /// those records a fifth and a third of its time (BENCHMARKS.md, "Scaling").
+    const AHEAD: usize = 32;
+
+    /// Fewer particles than this and their kinematics and forces (96 bytes each) fit a 2 MiB
+    /// L2, where the prefetches are instructions for nothing: no gain was measured on the
+    /// 7,200-particle beds or the paper scene.
+    const PREFETCH_MIN_PARTICLES: usize = 16_384;
+
     /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
     /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
     /// adhesion, and its adhesion fields are not read; with `UNIFORM` every pair has the
@@ -220,7 +248,17 @@ mod avx2 {
         assert!(list.first.len() >= pairs.end && list.second.len() >= pairs.end);
         assert!(params.iter().all(|v| v.len() >= pairs.end) && p.cutoff.len() >= pairs.end);
         let (first, second) = (list.first.as_ptr(), list.second.as_ptr());
+        let ahead_end = if list.particles() >= PREFETCH_MIN_PARTICLES { list.len().saturating_sub(AHEAD) } else { 0 };
         for k in pairs.step_by(LANES) {
+            if k < ahead_end {
+                for l in 0..LANES {
+                    // SAFETY: k + AHEAD + l < list.len() is a pair of the list, and its second
+                    // particle is in `kin`; a prefetch reads nothing.
+                    let b = unsafe { *second.add(k + AHEAD + l) } as usize;
+                    _mm_prefetch::<_MM_HINT_T0>(unsafe { kin.add(b) }.cast());
+                    sink.prefetch(b);
+                }
+            }
             // Each lane's separation and relative velocity as [x, y, z, radius sum or 0],
             // then transposed.
             let mut d = [zero; LANES];
@@ -393,6 +431,26 @@ mod avx2 {
     }
 }
 
+/// Whether [`add_pair_forces`] sums on this thread alone: both paths give the same bits, and
+/// the parallel one pays off only with work to share.
+pub fn on_one_thread(list: &NeighbourList) -> bool {
+    rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS
+}
+
+/// Adds the forces of `pairs` to `state.force`, on this thread, in pair order: after the pairs
+/// before `list.first_start[p]`, the forces of the particles before `p` are whole, since every
+/// pair's first particle comes before its second in memory.
+pub fn scatter_pair_forces(
+    state: &mut State,
+    model: &Model,
+    list: &NeighbourList,
+    domain: &Domain,
+    pairs: Range<usize>,
+) {
+    let mut sink = Scatter::new(&mut state.force, list);
+    for_each_pair_force(&state.kinematics, model, list, domain, pairs, &mut sink);
+}
+
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
 /// `integrate::kick_drift`), using `pair_slots` as scratch.
 pub fn add_pair_forces(
@@ -402,13 +460,10 @@ pub fn add_pair_forces(
     domain: &Domain,
     pair_slots: &mut Vec<DVec4>,
 ) {
-    let kin = &state.kinematics;
-    // Both paths give the same bits; the parallel one pays off only with work to share.
-    if rayon::current_num_threads() == 1 || list.len() < PARALLEL_MIN_PAIRS {
-        let mut sink = Scatter::new(&mut state.force, list);
-        for_each_pair_force(kin, model, list, domain, 0..list.len(), &mut sink);
-        return;
+    if on_one_thread(list) {
+        return scatter_pair_forces(state, model, list, domain, 0..list.len());
     }
+    let kin = &state.kinematics;
     pair_slots.resize(list.len(), DVec4::ZERO);
     pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
         let k0 = c * BLOCK;

@@ -14,9 +14,10 @@
 //! ([`cluster_stable_step`]). `time.damping_velocity` chooses.
 
 use super::domain::Domain;
-use super::state::State;
-use glam::DVec3;
+use super::state::{Kinematics, State};
+use glam::{DVec3, DVec4};
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Particles per chunk of the integration passes: one task's share on several threads, and
 /// long enough that a chunk's loop runs without bounds checks at full speed.
@@ -26,58 +27,97 @@ const CHUNK: usize = 4096;
 /// and, in the same pass, the forces that need no neighbour (body, drag, walls) into `force`,
 /// where the pair forces are then added. With `close_previous`, the previous step's closing
 /// half kick ([`kick`]) comes first, from the same force. `prediction` is 1 for the predicted
-/// velocity, 0 for the half-step one (`DampingVelocity::prediction`). Returns the two largest squared
-/// displacements [m^2] from `reference`, the positions of the last neighbour-list build,
-/// largest first (infinite when there is no such build).
-pub fn kick_drift(
-    state: &mut State,
-    domain: &Domain,
-    dt: f64,
-    reference: &[DVec3],
-    close_previous: bool,
-    prediction: f64,
-) -> (f64, f64) {
-    let n = state.len();
-    let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
-    let has_reference = reference.len() == n;
-    velocity
-        .par_chunks_mut(CHUNK)
-        .zip(kinematics.par_chunks_mut(CHUNK))
-        .zip(force.par_chunks_mut(CHUNK))
-        .enumerate()
-        .map(|(c, ((v, kin), f))| {
-            let range = c * CHUNK..c * CHUNK + v.len();
-            let (im, body, drag) = (&inv_mass[range.clone()], &body_force[range.clone()], &drag[range.clone()]);
-            let (wk, wg) = (&wall_stiffness[range.clone()], &wall_damping[range.clone()]);
-            let mut moved = (0.0, 0.0);
-            for i in 0..v.len() {
-                let half_kick = f[i].truncate() * (0.5 * dt * im[i]);
-                if close_previous {
-                    v[i] += half_kick;
-                }
+/// velocity, 0 for the half-step one (`DampingVelocity::prediction`). Each pass returns the two
+/// largest squared displacements [m^2] of its particles from `reference`, the positions of the
+/// last neighbour-list build, largest first (infinite when there is no such build); passes over
+/// parts of the particles combine by [`two_largest`].
+#[derive(Debug, Clone, Copy)]
+pub struct KickDrift<'a> {
+    pub domain: &'a Domain,
+    /// [s]
+    pub dt: f64,
+    /// [m]
+    pub reference: &'a [DVec3],
+    pub close_previous: bool,
+    pub prediction: f64,
+}
+
+/// What the pass reads of the particles and does not write.
+struct Fixed<'s> {
+    inv_mass: &'s [f64],
+    body_force: &'s [f64],
+    drag: &'s [f64],
+    wall_stiffness: &'s [f64],
+    wall_damping: &'s [f64],
+}
+
+impl KickDrift<'_> {
+    /// The pass over every particle, in chunks on the thread pool.
+    pub fn all(&self, state: &mut State) -> (f64, f64) {
+        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
+        let fixed = Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping };
+        velocity
+            .par_chunks_mut(CHUNK)
+            .zip(kinematics.par_chunks_mut(CHUNK))
+            .zip(force.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((v, kin), f))| self.pass(v, kin, f, &fixed, c * CHUNK))
+            .reduce(|| (0.0, 0.0), two_largest)
+    }
+
+    /// The pass over `particles`, on this thread.
+    pub fn range(&self, state: &mut State, particles: Range<usize>) -> (f64, f64) {
+        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
+        let fixed = Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping };
+        let p = particles;
+        self.pass(&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()], &fixed, p.start)
+    }
+
+    /// The pass over the particles from `start` whose velocities, kinematics and forces are
+    /// `v`, `kin` and `f`.
+    fn pass(
+        &self,
+        v: &mut [DVec3],
+        kin: &mut [Kinematics],
+        f: &mut [DVec4],
+        fixed: &Fixed,
+        start: usize,
+    ) -> (f64, f64) {
+        let (domain, dt, prediction) = (self.domain, self.dt, self.prediction);
+        let range = start..start + v.len();
+        let (kin, f) = (&mut kin[..v.len()], &mut f[..v.len()]);
+        let (im, body, drag) =
+            (&fixed.inv_mass[range.clone()], &fixed.body_force[range.clone()], &fixed.drag[range.clone()]);
+        let (wk, wg) = (&fixed.wall_stiffness[range.clone()], &fixed.wall_damping[range.clone()]);
+        let reference = (self.reference.len() >= range.end).then(|| &self.reference[range]);
+        let mut moved = (0.0, 0.0);
+        for i in 0..v.len() {
+            let half_kick = f[i].truncate() * (0.5 * dt * im[i]);
+            if self.close_previous {
                 v[i] += half_kick;
-                // Times 1 or 0: the default's bits either way, and no branch.
-                let vp = v[i] + half_kick * prediction;
-                let x = domain.wrap(kin[i].position() + v[i] * dt);
-                // The radius from the record the drift has just read, not from its own array.
-                let r = kin[i].position[3];
-                kin[i].set(x, vp);
-                f[i] = own_force(domain, x, vp, body[i], drag[i], r, &wk[i], &wg[i]).extend(0.0);
-                let d2 = if has_reference { x.distance_squared(reference[range.start + i]) } else { f64::INFINITY };
-                // A branch that is almost never taken, instead of a chain of maxima from one
-                // particle to the next.
-                if d2 > moved.1 {
-                    moved = if d2 > moved.0 { (d2, moved.0) } else { (moved.0, d2) };
-                }
             }
-            moved
-        })
-        .reduce(|| (0.0, 0.0), two_largest)
+            v[i] += half_kick;
+            // Times 1 or 0: the default's bits either way, and no branch.
+            let vp = v[i] + half_kick * prediction;
+            let x = domain.wrap(kin[i].position() + v[i] * dt);
+            // The radius from the record the drift has just read, not from its own array.
+            let r = kin[i].position[3];
+            kin[i].set(x, vp);
+            f[i] = own_force(domain, x, vp, body[i], drag[i], r, &wk[i], &wg[i]).extend(0.0);
+            let d2 = reference.map_or(f64::INFINITY, |reference| x.distance_squared(reference[i]));
+            // A branch that is almost never taken, instead of a chain of maxima from one
+            // particle to the next.
+            if d2 > moved.1 {
+                moved = if d2 > moved.0 { (d2, moved.0) } else { (moved.0, d2) };
+            }
+        }
+        moved
+    }
 }
 
 /// The two largest of two pairs, each ordered largest first: associative and commutative, so
 /// the result does not depend on how the threads split the particles.
-fn two_largest(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+pub fn two_largest(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     (a.0.max(b.0), a.0.min(b.0).max(a.1.max(b.1)))
 }
 

@@ -18,6 +18,11 @@ use neighbours::NeighbourList;
 use state::State;
 use std::time::Instant;
 
+/// Pairs of one piece of the fused pass of forces and integration
+/// ([`Simulation::forces_then_next_kick_drift`]): about a thousand particles, whose records
+/// stay in L2 between the two, and a multiple of the pair kernel's four lanes.
+const FUSED_PAIRS: usize = 4096;
+
 /// Wall time spent in each stage of the step [s], for benchmarks.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
@@ -114,38 +119,75 @@ impl Simulation {
 
     /// Advances `n` time steps, bit for bit as `n` calls of [`Simulation::advance`] would. The
     /// closing half kick of each step but the last is done in the pass that opens the next
-    /// one: the same force and the same additions, one pass over the particles fewer.
+    /// one, from the same force, and on one thread that pass follows the pair forces through
+    /// memory ([`Simulation::forces_then_next_kick_drift`]): the same operations in the same
+    /// order, with two passes over the particles fewer per step.
     pub fn advance_by(&mut self, n: u64) {
-        let dt = self.model.dt;
+        if n == 0 {
+            return;
+        }
+        let t0 = Instant::now();
+        let mut moved = kick_drift(&self.model, &self.domain, &self.neighbours, false).all(&mut self.state);
+        self.stage_times.integration += t0.elapsed().as_secs_f64();
         for s in 0..n {
-            let t0 = Instant::now();
-            let moved = integrate::kick_drift(
-                &mut self.state,
-                &self.domain,
-                dt,
-                self.neighbours.reference(),
-                s > 0,
-                self.model.damping_velocity.prediction(),
-            );
             let t1 = Instant::now();
             if self.neighbours.is_stale(moved) {
                 self.refresh();
             }
-            let t2 = Instant::now();
-            forces::add_pair_forces(&mut self.state, &self.model, &self.neighbours, &self.domain, &mut self.pair_slots);
-            let t3 = Instant::now();
-            let st = &mut self.stage_times;
-            st.integration += (t1 - t0).as_secs_f64();
-            st.neighbours += (t2 - t1).as_secs_f64();
-            st.forces += (t3 - t2).as_secs_f64();
+            self.stage_times.neighbours += t1.elapsed().as_secs_f64();
+            if s + 1 < n {
+                moved = self.forces_then_next_kick_drift();
+            } else {
+                let t2 = Instant::now();
+                forces::add_pair_forces(
+                    &mut self.state,
+                    &self.model,
+                    &self.neighbours,
+                    &self.domain,
+                    &mut self.pair_slots,
+                );
+                self.stage_times.forces += t2.elapsed().as_secs_f64();
+            }
             self.step += 1;
         }
-        if n > 0 {
-            let t3 = Instant::now();
-            integrate::kick(&mut self.state, dt);
-            self.stage_times.integration += t3.elapsed().as_secs_f64();
+        let t3 = Instant::now();
+        integrate::kick(&mut self.state, self.model.dt);
+        self.stage_times.integration += t3.elapsed().as_secs_f64();
+        self.time = self.step as f64 * self.model.dt;
+    }
+
+    /// The pair forces of this step, then the pass that closes it and opens the next; returns
+    /// that pass's largest displacements ([`integrate::KickDrift`]). On one thread the two go
+    /// through memory together, [`FUSED_PAIRS`] pairs and then the particles whose forces they
+    /// completed, while those are still in cache: on a bed too large for the caches every
+    /// particle's records then come from memory once per step instead of twice.
+    fn forces_then_next_kick_drift(&mut self) -> (f64, f64) {
+        let Simulation { model, domain, state, neighbours: list, pair_slots, stage_times, .. } = self;
+        let kick_drift = kick_drift(model, domain, list, true);
+        if !forces::on_one_thread(list) {
+            let t0 = Instant::now();
+            forces::add_pair_forces(state, model, list, domain, pair_slots);
+            let t1 = Instant::now();
+            let moved = kick_drift.all(state);
+            stage_times.forces += (t1 - t0).as_secs_f64();
+            stage_times.integration += t1.elapsed().as_secs_f64();
+            return moved;
         }
-        self.time = self.step as f64 * dt;
+        let (mut moved, mut whole, mut pairs) = ((0.0, 0.0), 0, 0);
+        loop {
+            let t0 = Instant::now();
+            let end = (pairs + FUSED_PAIRS).min(list.len());
+            forces::scatter_pair_forces(state, model, list, domain, pairs..end);
+            let complete = if end < list.len() { list.first[end] as usize } else { state.len() };
+            let t1 = Instant::now();
+            moved = integrate::two_largest(moved, kick_drift.range(state, whole..complete));
+            stage_times.forces += (t1 - t0).as_secs_f64();
+            stage_times.integration += t1.elapsed().as_secs_f64();
+            (whole, pairs) = (complete, end);
+            if end == list.len() {
+                return moved;
+            }
+        }
     }
 
     /// Bytes the engine holds for its particles and neighbour list.
@@ -214,6 +256,22 @@ impl Simulation {
     }
 }
 
+/// The opening pass of a step, after the previous one's closing half kick if `close_previous`.
+fn kick_drift<'a>(
+    model: &Model,
+    domain: &'a Domain,
+    list: &'a NeighbourList,
+    close_previous: bool,
+) -> integrate::KickDrift<'a> {
+    integrate::KickDrift {
+        domain,
+        dt: model.dt,
+        reference: list.reference(),
+        close_previous,
+        prediction: model.damping_velocity.prediction(),
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod testing {
     use super::domain::Domain;
@@ -239,5 +297,40 @@ pub(crate) mod testing {
             k.position[0] = (k.position[0] + 0.5 * domain.size.x) % domain.size.x;
         }
         Domain { periodic_sides: true, ..*domain }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Simulation;
+    use super::testing::adhesive_bench_bed;
+
+    /// `advance_by(n)` fuses the pair forces with the next step's opening pass, and the pass
+    /// closing each step with the one opening the next; `n` calls of `advance` do neither. On
+    /// the adhesive bench bed (its list rebuilt on the way) both end in the same bits, on one
+    /// thread (the fused pass, several pieces of pairs) and on two (forces in pair slots).
+    #[test]
+    fn advancing_n_steps_at_once_gives_the_bits_of_n_single_steps() {
+        let (scene, model, particles) = adhesive_bench_bed();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut at_once = Simulation::new(&scene, model.clone(), &particles).unwrap();
+                let mut one_by_one = Simulation::new(&scene, model.clone(), &particles).unwrap();
+                at_once.advance_by(300);
+                for _ in 0..300 {
+                    one_by_one.advance();
+                }
+                assert!(at_once.neighbours.builds > 2, "{} list builds", at_once.neighbours.builds);
+                assert!(at_once.neighbours.len() > 4 * super::FUSED_PAIRS, "{} pairs", at_once.neighbours.len());
+                let (a, b) = (&at_once.state, &one_by_one.state);
+                assert_eq!(a.id, b.id, "{threads} threads");
+                let bits =
+                    |v: &[glam::DVec3]| v.iter().flat_map(|x| x.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+                assert_eq!(bits(&a.velocity), bits(&b.velocity), "{threads} threads");
+                assert!(a.kinematics == b.kinematics, "{threads} threads");
+                assert!(a.force == b.force, "{threads} threads");
+            });
+        }
     }
 }

@@ -118,13 +118,24 @@ impl Previous<'_> {
 }
 
 /// The cell grid of one build: cells at least as wide as the longest reach of a pair (twice
-/// the largest radius, the widest cutoff and the skin), numbered x fastest, then y, then z,
-/// up to the highest particle.
+/// the largest radius, the widest cutoff and the skin), up to the highest particle, numbered
+/// along `axes`, fastest first: x, then y, then z, unless a plane of cells across z would hold
+/// more than [`PLANE_PARTICLES`] on average ([`Grid::axes`]).
 struct Grid {
     dims: [i64; 3],
+    /// The axes from the fastest-varying cell index to the slowest.
+    axes: [usize; 3],
     /// [m]
     cell_size: DVec3,
 }
+
+/// Particles that one plane of cells (the cells sharing the slowest index) may hold on average
+/// before the grid is numbered along another axis. A pair reaches into the next plane, so the
+/// force loop comes back to a particle's record a plane after it first loaded it: a plane of
+/// 16,384 particles is 1.5 MiB of kinematics and forces, within a 2 MiB L2 with the list
+/// streaming through it. A settled bed a thousand times wider than high has planes across z
+/// of a third of its particles, which come back from memory, not from the cache.
+const PLANE_PARTICLES: usize = 16_384;
 
 impl Grid {
     /// The grid for pairs reaching `reach` [m] beyond their two radii.
@@ -138,7 +149,20 @@ impl Grid {
             ((z_top / cell).floor() as i64 + 1).max(1),
         ];
         let cell_size = DVec3::new(domain.size.x / dims[0] as f64, domain.size.y / dims[1] as f64, cell);
-        Grid { dims, cell_size }
+        Grid { dims, axes: Grid::axes(dims, state.len()), cell_size }
+    }
+
+    /// x fastest, then y, then z, the order a bed settling under gravity fills; where the
+    /// planes across z hold more than [`PLANE_PARTICLES`] each on average, the axis with the
+    /// most cells varies slowest (the first of equals), the others in that order: its planes
+    /// are then the smallest the grid has. Small scenes keep the one order whatever their shape.
+    fn axes(dims: [i64; 3], particles: usize) -> [usize; 3] {
+        if particles <= PLANE_PARTICLES * dims[2] as usize {
+            return [0, 1, 2];
+        }
+        let slowest = (0..3).rev().max_by_key(|&a| dims[a]).expect("three axes");
+        let mut rest = (0..3).filter(|&a| a != slowest);
+        [rest.next().expect("two axes left"), rest.next().expect("one axis left"), slowest]
     }
 
     fn cells(&self) -> usize {
@@ -156,7 +180,17 @@ impl Grid {
 
     #[inline(always)]
     fn linear(&self, c: [i64; 3]) -> usize {
-        ((c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]) as usize
+        let ([f, m, s], d) = (self.axes, self.dims);
+        ((c[s] * d[m] + c[m]) * d[f] + c[f]) as usize
+    }
+
+    /// The cell at linear index `cell`.
+    fn coordinates(&self, cell: usize) -> [i64; 3] {
+        let ([f, m, s], d) = (self.axes, self.dims);
+        let cell = cell as i64;
+        let mut c = [0; 3];
+        (c[f], c[m], c[s]) = (cell % d[f], cell / d[f] % d[m], cell / (d[f] * d[m]));
+        c
     }
 
     /// The memory order by cell, then id (new index -> old index), and where each cell's
@@ -191,12 +225,13 @@ impl Grid {
 /// Each cell's neighbours that can hold partners of its particles, as runs of consecutive
 /// cells: memory follows the cells, so a cell before another holds only particles before the
 /// other's, and only cells from a particle's own on hold partners after it in memory. A run is
-/// cells of one row (same dy, dz) whose members are consecutive in memory, so the candidate
-/// test sweeps them as one range. It depends only on the grid's dimensions and the sides, so
-/// builds keep it while those stay.
+/// cells of one row (the same offsets along the two slower axes) whose members are consecutive
+/// in memory, so the candidate test sweeps them as one range. It depends only on the grid's
+/// dimensions and axes and the sides, so builds keep it while those stay.
 #[derive(Debug)]
 struct Stencil {
     dims: [i64; 3],
+    axes: [usize; 3],
     periodic_sides: bool,
     start: Vec<u32>,
     runs: Vec<Run>,
@@ -207,20 +242,21 @@ struct Stencil {
 struct Run {
     first: u32,
     last: u32,
-    /// The offset (dx, dy, dz) plus one of the run's cell nearest the own cell in x: the run's
-    /// distance from a particle is that cell's.
+    /// The offset (dx, dy, dz) plus one of the run's cell nearest the own cell along the
+    /// fastest axis: the run's distance from a particle is that cell's.
     nearest: [u8; 3],
 }
 
 impl Stencil {
     fn new(grid: &Grid, domain: &Domain) -> Stencil {
         let (dims, cells) = (grid.dims, grid.cells());
+        let [fast, middle, slow] = grid.axes;
         let mut start = Vec::with_capacity(cells + 1);
         let mut runs: Vec<Run> = Vec::with_capacity(5 * cells);
-        let mut forward: Vec<(usize, i64, i64, i64)> = Vec::with_capacity(27);
+        let mut forward: Vec<(usize, [i64; 3])> = Vec::with_capacity(27);
         for own in 0..cells {
             start.push(runs.len() as u32);
-            let c = [own as i64 % dims[0], own as i64 / dims[0] % dims[1], own as i64 / (dims[0] * dims[1])];
+            let c = grid.coordinates(own);
             forward.clear();
             for dz in -1..=1 {
                 let z = c[2] + dz;
@@ -238,20 +274,21 @@ impl Stencil {
                         }
                         let cell = grid.linear([x, y, z]);
                         if cell >= own {
-                            forward.push((cell, dx, dy, dz));
+                            forward.push((cell, [dx, dy, dz]));
                         }
                     }
                 }
             }
             forward.sort_unstable();
-            for &(cell, dx, dy, dz) in &forward {
-                let nearest = [dx, dy, dz].map(|d| (d + 1) as u8);
+            for &(cell, offset) in &forward {
+                let nearest = offset.map(|d| (d + 1) as u8);
                 if let Some(run) = runs[start[own] as usize..].last_mut()
                     && run.last as usize + 1 == cell
-                    && run.nearest[1..] == nearest[1..]
+                    && run.nearest[middle] == nearest[middle]
+                    && run.nearest[slow] == nearest[slow]
                 {
                     run.last = cell as u32;
-                    if dx == 0 {
+                    if offset[fast] == 0 {
                         run.nearest = nearest;
                     }
                     continue;
@@ -260,11 +297,11 @@ impl Stencil {
             }
         }
         start.push(runs.len() as u32);
-        Stencil { dims, periodic_sides: domain.periodic_sides, start, runs }
+        Stencil { dims, axes: grid.axes, periodic_sides: domain.periodic_sides, start, runs }
     }
 
     fn fits(&self, grid: &Grid, domain: &Domain) -> bool {
-        self.dims == grid.dims && self.periodic_sides == domain.periodic_sides
+        self.dims == grid.dims && self.axes == grid.axes && self.periodic_sides == domain.periodic_sides
     }
 
     fn runs_of(&self, own: usize) -> &[Run] {
@@ -722,13 +759,22 @@ mod tests {
     use super::*;
     use crate::engine::Simulation;
     use crate::engine::testing::{across_periodic_sides, adhesive_bench_bed};
+    use crate::scene::insertion::Seeded;
     use std::collections::BTreeSet;
 
-    /// Every pair whose gap is below its cutoff plus the skin, by ids, from all n^2 / 2 pairs.
+    /// Every pair whose gap is below its cutoff plus the skin, by ids: each particle against
+    /// all those not farther along x than any pair reaches, also across a periodic side.
     fn all_pairs_within_reach(state: &State, model: &Model, domain: &Domain, skin: f64) -> BTreeSet<(u32, u32)> {
+        let r_max = state.radius.iter().copied().fold(0.0, f64::max);
+        let widest = 2.0 * r_max + model.max_cutoff() + skin;
+        let x = |a: usize| state.position(a).x;
+        let mut by_x: Vec<usize> = (0..state.len()).collect();
+        by_x.sort_by(|&a, &b| x(a).total_cmp(&x(b)));
         let mut pairs = BTreeSet::new();
-        for a in 0..state.len() {
-            for b in a + 1..state.len() {
+        for (i, &a) in by_x.iter().enumerate() {
+            let ahead = by_x[i + 1..].iter().take_while(|&&b| x(b) - x(a) < widest);
+            let across = by_x.iter().take_while(|&&b| domain.periodic_sides && x(b) + domain.size.x - x(a) < widest);
+            for &b in ahead.chain(across).filter(|&&b| b != a) {
                 let cutoff = model.cutoff(state.material[a] as usize, state.material[b] as usize);
                 let gap = domain.separation(state.position(a), state.position(b)).length()
                     - state.radius[a]
@@ -739,6 +785,19 @@ mod tests {
             }
         }
         pairs
+    }
+
+    /// The pairs of `list` over `state`, by ids, each first before second in memory.
+    fn listed_pairs(list: &NeighbourList, state: &State) -> BTreeSet<(u32, u32)> {
+        let listed: BTreeSet<(u32, u32)> = (0..list.len())
+            .map(|k| {
+                assert!(list.first[k] < list.second[k], "pair {k}");
+                let (a, b) = (state.id[list.first[k] as usize], state.id[list.second[k] as usize]);
+                (a.min(b), a.max(b))
+            })
+            .collect();
+        assert_eq!(listed.len(), list.len(), "a pair listed twice");
+        listed
     }
 
     /// Every third particle of the adhesive bench bed (polydisperse, in contact, within the
@@ -764,17 +823,47 @@ mod tests {
                 let mut state = state.clone();
                 let mut list = NeighbourList::new(skin);
                 list.rebuild(&mut state, &model, domain);
-                let listed: BTreeSet<(u32, u32)> = (0..list.len())
-                    .map(|k| {
-                        let (a, b) = (state.id[list.first[k] as usize], state.id[list.second[k] as usize]);
-                        (a.min(b), a.max(b))
-                    })
-                    .collect();
-                assert_eq!(listed.len(), list.len(), "a pair listed twice");
+                let listed = listed_pairs(&list, &state);
                 let expected = all_pairs_within_reach(&state, &model, domain, skin);
                 assert!(expected.len() > state.len(), "{} pairs", expected.len());
                 assert_eq!(listed, expected, "periodic {}, skin {skin:e} m", domain.periodic_sides);
             }
+        }
+    }
+
+    /// A bed 300 by 60 particles wide and two high (the bench bed's materials, radii 0.8-1.6 um
+    /// on a lattice 3.4 um apart, jittered): planes of cells across z would hold half its 36,000
+    /// particles, so the grid numbers its cells with x, the longest axis, slowest, and the list
+    /// still holds exactly the pairs within reach, between walls and across periodic sides.
+    #[test]
+    fn a_wide_shallow_bed_is_numbered_along_its_longest_axis_and_lists_exactly_the_pairs_within_reach() {
+        let (scene, model, _) = adhesive_bench_bed();
+        let (nx, ny, pitch) = (300, 60, 3.4e-6);
+        let mut particles = Vec::new();
+        for (i, j, layer) in (0..nx).flat_map(|i| (0..ny).flat_map(move |j| [(i, j, 0), (i, j, 1)])) {
+            // A fixed scatter of offsets and radii (a Weyl sequence), so that the test is the
+            // same on every run.
+            let u = |k: u32| ((i * 7919 + j * 104_729 + layer * 1_299_709 + k * 15_485_863) as f64 * 0.618_034).fract();
+            let radius = 0.8e-6 + 0.8e-6 * u(0);
+            let centre =
+                [(i as f64 + 0.5) * pitch + 0.2e-6 * (u(1) - 0.5), (j as f64 + 0.5) * pitch + 0.2e-6 * (u(2) - 0.5)];
+            let z = 1.7e-6 + f64::from(layer) * pitch;
+            let material = (u(3) * model.materials.len() as f64) as usize;
+            particles.push(Seeded { position: [centre[0], centre[1], z], radius, material, velocity: [0.0; 3] });
+        }
+        let walls =
+            Domain { size: DVec3::new(nx as f64 * pitch, ny as f64 * pitch, scene.box_size[2]), periodic_sides: false };
+        let periodic = Domain { periodic_sides: true, ..walls };
+        for domain in [walls, periodic] {
+            let mut state = State::new(&model, &particles).unwrap();
+            let skin = 1e-6;
+            let grid = Grid::new(&state, model.max_cutoff() + skin, &domain);
+            assert_eq!((grid.dims[2], grid.axes), (2, [1, 2, 0]), "dims {:?}", grid.dims);
+            let mut list = NeighbourList::new(skin);
+            list.rebuild(&mut state, &model, &domain);
+            let expected = all_pairs_within_reach(&state, &model, &domain, skin);
+            assert!(expected.len() > state.len(), "{} pairs", expected.len());
+            assert_eq!(listed_pairs(&list, &state), expected, "periodic {}", domain.periodic_sides);
         }
     }
 
