@@ -37,10 +37,10 @@ PY
       -e "s/^name = \"quick\"/name = \"settled-bed-$1x$2\"/" -e '/^\[settle\]/,$d' configs/quick.toml > "$work/bed-$1x$2.toml"
 }
 
-echo "| particles | steps | particle-steps/s | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle |"
-echo "| ---: | ---: | ---: | --- | ---: | ---: |"
+echo "| particles | steps | particle-steps/s | ns per particle-step, forces and integration | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle |"
+echo "| ---: | ---: | ---: | ---: | --- | ---: | ---: |"
 # CASES="NX NY STEPS;..." picks other sizes.
-IFS=';' read -ra cases <<< "${CASES:-5 1 20000;10 5 2000;25 20 200;100 50 20}"
+IFS=";" read -ra cases <<< "${CASES:-5 1 20000;10 5 4000;25 20 600;100 50 60}"
 for case in "${cases[@]}"; do
   read -r nx ny steps <<< "$case"
   tile "$nx" "$ny"
@@ -52,6 +52,6 @@ echo
 echo "| threads (100,000 particles) | particle-steps/s |"
 echo "| ---: | ---: |"
 for t in $(seq 1 "$threads"); do
-  "$cemdem" bench "$work/bed-25x20.toml" --no-record --threads "$t" --steps 200 --json > "$work/threads-$t.json"
+  "$cemdem" bench "$work/bed-25x20.toml" --no-record --threads "$t" --steps 600 --json > "$work/threads-$t.json"
   python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(f\"| {d['threads']} | {d['particle_steps_per_s']:.3e} |\")" "$work/threads-$t.json"
 done

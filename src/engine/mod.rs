@@ -18,10 +18,10 @@ use neighbours::NeighbourList;
 use state::State;
 use std::time::Instant;
 
-/// Pairs of one piece of the fused pass of forces and integration
-/// ([`Simulation::forces_then_next_kick_drift`]): about a thousand particles, whose records
-/// stay in L2 between the two, and a multiple of the pair kernel's four lanes.
-const FUSED_PAIRS: usize = 4096;
+/// Particles of one piece of the fused pass of forces and integration
+/// ([`Simulation::forces_then_next_kick_drift`]): their records (about 200 bytes each) stay in
+/// L2 between the two.
+const FUSED_PARTICLES: usize = 1024;
 
 /// Wall time spent in each stage of the step [s], for benchmarks.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -158,8 +158,9 @@ impl Simulation {
 
     /// The pair forces of this step, then the pass that closes it and opens the next; returns
     /// that pass's largest displacements ([`integrate::KickDrift`]). On one thread the two go
-    /// through memory together, [`FUSED_PAIRS`] pairs and then the particles whose forces they
-    /// completed, while those are still in cache: on a bed too large for the caches every
+    /// through memory together, the pairs of about [`FUSED_PARTICLES`] first particles (a
+    /// multiple of the kernel's four lanes) and then the particles whose forces they completed,
+    /// while those are still in cache: on a bed too large for the caches every
     /// particle's records then come from memory once per step instead of twice.
     fn forces_then_next_kick_drift(&mut self) -> (f64, f64) {
         let Simulation { model, domain, state, neighbours: list, pair_slots, stage_times, .. } = self;
@@ -176,7 +177,9 @@ impl Simulation {
         let (mut moved, mut whole, mut pairs) = ((0.0, 0.0), 0, 0);
         loop {
             let t0 = Instant::now();
-            let end = (pairs + FUSED_PAIRS).min(list.len());
+            let target = whole + FUSED_PARTICLES;
+            let end = if target < state.len() { list.first_start[target] as usize } else { list.len() };
+            let end = (pairs + (end.max(pairs) - pairs).next_multiple_of(4)).min(list.len());
             forces::scatter_pair_forces(state, model, list, domain, pairs..end);
             let complete = if end < list.len() { list.first[end] as usize } else { state.len() };
             let t1 = Instant::now();
@@ -322,7 +325,7 @@ mod tests {
                     one_by_one.advance();
                 }
                 assert!(at_once.neighbours.builds > 2, "{} list builds", at_once.neighbours.builds);
-                assert!(at_once.neighbours.len() > 4 * super::FUSED_PAIRS, "{} pairs", at_once.neighbours.len());
+                assert!(at_once.state.len() > 4 * super::FUSED_PARTICLES, "{} particles", at_once.state.len());
                 let (a, b) = (&at_once.state, &one_by_one.state);
                 assert_eq!(a.id, b.id, "{threads} threads");
                 let bits =
