@@ -18,6 +18,10 @@ use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 use std::ops::Range;
 
+/// Pairs the kernel takes at a time: a range of pairs of a multiple of this length has no
+/// scalar tail.
+pub const LANES: usize = 4;
+
 /// Pairs per task on the parallel path.
 const BLOCK: usize = 2048;
 
@@ -130,7 +134,7 @@ fn for_each_pair_force(
     let mut scalar_from = pairs.start;
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
-        scalar_from = pairs.end - pairs.len() % avx2::LANES;
+        scalar_from = pairs.end - pairs.len() % LANES;
         let batches = pairs.start..scalar_from;
         // SAFETY: the CPU has AVX2, and every pair of the list indexes `kin` (the list was
         // built over these particles; checked once here).
@@ -192,11 +196,9 @@ fn adhesion_out_of_contact(
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Domain, Kinematics, Model, NeighbourList, PairSink, adhesion_out_of_contact};
+    use super::{Domain, Kinematics, LANES, Model, NeighbourList, PairSink, adhesion_out_of_contact};
     use std::arch::x86_64::*;
     use std::ops::Range;
-
-    pub const LANES: usize = 4;
 
     /// Pairs ahead whose second particle's records (kinematics and force) the loop asks the
     /// cache for. A second particle lies up to a plane of cells ahead of the first in memory,
@@ -452,7 +454,7 @@ pub fn scatter_pair_forces(
 }
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
-/// `integrate::kick_drift`), using `pair_slots` as scratch.
+/// [`super::integrate::KickDrift`]), using `pair_slots` as scratch.
 pub fn add_pair_forces(
     state: &mut State,
     model: &Model,

@@ -1,5 +1,8 @@
 //! The step pipeline: integrate (kick, drift), neighbour search (rebuilt on displacement),
-//! force evaluation, integrate (kick), watchdogs. Each stage owns its module and data.
+//! force evaluation, integrate (kick), watchdogs. Each stage owns its module and data. Between
+//! steps the closing kick and the next opening kick-drift are one pass, and on one thread that
+//! pass follows the force evaluation through memory piece by piece
+//! ([`Simulation::advance_by`]): the stages stay separate in the code and in their timings.
 
 pub mod domain;
 pub mod forces;
@@ -179,7 +182,7 @@ impl Simulation {
             let t0 = Instant::now();
             let target = whole + FUSED_PARTICLES;
             let end = if target < state.len() { list.first_start[target] as usize } else { list.len() };
-            let end = (pairs + (end.max(pairs) - pairs).next_multiple_of(4)).min(list.len());
+            let end = (pairs + (end.max(pairs) - pairs).next_multiple_of(forces::LANES)).min(list.len());
             forces::scatter_pair_forces(state, model, list, domain, pairs..end);
             let complete = if end < list.len() { list.first[end] as usize } else { state.len() };
             let t1 = Instant::now();
