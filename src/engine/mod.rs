@@ -180,9 +180,11 @@ impl Simulation {
         let (mut moved, mut whole, mut pairs) = ((0.0, 0.0), 0, 0);
         loop {
             let t0 = Instant::now();
+            // The pairs of the particles before `target`, in whole batches of the kernel: `pairs`
+            // lies within particle `whole`'s own, so `end` does not come before it.
             let target = whole + FUSED_PARTICLES;
             let end = if target < state.len() { list.first_start[target] as usize } else { list.len() };
-            let end = (pairs + (end.max(pairs) - pairs).next_multiple_of(forces::LANES)).min(list.len());
+            let end = (pairs + (end - pairs).next_multiple_of(forces::LANES)).min(list.len());
             forces::scatter_pair_forces(state, model, list, domain, pairs..end);
             let complete = if end < list.len() { list.first[end] as usize } else { state.len() };
             let t1 = Instant::now();
