@@ -32,7 +32,7 @@ duration_s = 1.0
 EOF
 }
 
-echo "| particles | steps | particle-steps/s | ns per particle-step, forces and integration | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle | peak RSS per particle |"
+echo "| particles | steps | particle-steps/s, whole run | ns per particle-step, forces and integration | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle | peak RSS per particle |"
 echo "| ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: |"
 # CASES="N STEPS;..." picks other sizes.
 IFS=';' read -ra cases <<< "${CASES:-1000 5000;10000 2000;100000 200;1000000 40}"

@@ -37,7 +37,7 @@ PY
       -e "s/^name = \"quick\"/name = \"settled-bed-$1x$2\"/" -e '/^\[settle\]/,$d' configs/quick.toml > "$work/bed-$1x$2.toml"
 }
 
-echo "| particles | steps | particle-steps/s | ns per particle-step, forces and integration | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle |"
+echo "| particles | steps | particle-steps/s, whole run | ns per particle-step, forces and integration | us per step: neighbours, forces, integration | pairs per particle | engine bytes per particle |"
 echo "| ---: | ---: | ---: | ---: | --- | ---: | ---: |"
 # CASES="NX NY STEPS;..." picks other sizes.
 IFS=";" read -ra cases <<< "${CASES:-5 1 20000;10 5 4000;25 20 600;100 50 60}"
@@ -49,7 +49,7 @@ for case in "${cases[@]}"; do
 done
 
 echo
-echo "| threads (100,000 particles) | particle-steps/s |"
+echo "| threads (100,000 particles) | particle-steps/s, whole run |"
 echo "| ---: | ---: |"
 for t in $(seq 1 "$threads"); do
   "$cemdem" bench "$work/bed-25x20.toml" --no-record --threads "$t" --steps 600 --json > "$work/threads-$t.json"
