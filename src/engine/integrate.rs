@@ -51,11 +51,18 @@ struct Fixed<'s> {
     wall_damping: &'s [f64],
 }
 
+impl<'s> Fixed<'s> {
+    /// The arrays the pass writes (velocities, kinematics, forces), and the rest.
+    fn split(state: &'s mut State) -> (&'s mut [DVec3], &'s mut [Kinematics], &'s mut [DVec4], Fixed<'s>) {
+        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
+        (velocity, kinematics, force, Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping })
+    }
+}
+
 impl KickDrift<'_> {
     /// The pass over every particle, in chunks on the thread pool.
     pub fn all(&self, state: &mut State) -> (f64, f64) {
-        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
-        let fixed = Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping };
+        let (velocity, kinematics, force, fixed) = Fixed::split(state);
         velocity
             .par_chunks_mut(CHUNK)
             .zip(kinematics.par_chunks_mut(CHUNK))
@@ -67,8 +74,7 @@ impl KickDrift<'_> {
 
     /// The pass over `particles`, on this thread.
     pub fn range(&self, state: &mut State, particles: Range<usize>) -> (f64, f64) {
-        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
-        let fixed = Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping };
+        let (velocity, kinematics, force, fixed) = Fixed::split(state);
         let p = particles;
         self.pass(&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()], &fixed, p.start)
     }
