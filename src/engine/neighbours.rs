@@ -133,8 +133,9 @@ struct Grid {
 /// before the grid is numbered along another axis. A pair reaches into the next plane, so the
 /// force loop comes back to a particle's record a plane after it first loaded it: a plane of
 /// 16,384 particles is 1.5 MiB of kinematics and forces, within a 2 MiB L2 with the list
-/// streaming through it. A settled bed a thousand times wider than high has planes across z
-/// of a third of its particles, which come back from memory, not from the cache.
+/// streaming through it. The settled bed of a million particles in BENCHMARKS.md ("Scaling",
+/// 7,000 x 3,500 um and three cells high) has planes across z of a third of its particles,
+/// whose records came back from memory, not from the cache.
 const PLANE_PARTICLES: usize = 16_384;
 
 impl Grid {
