@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Runs LAMMPS (Debian package `lammps`) and cemdem on the same settled bed of 7,200 spheres
-# (../shared/bench), one thread or process each and then two, checks that they end in the
-# same state, and prints both throughputs and their ratio.
+# (bench/reference: the LAMMPS inputs and the bed, copied from the team's reference shelf), one
+# thread or process each and then two, checks that they end in the same state, and prints both
+# throughputs and their ratio; frictionless (in.bench against configs/bench-lammps-bed.toml)
+# and with sliding friction and rolling resistance (in.bench-friction, mu = 0.5, mu_roll = 0.1,
+# against configs/bench-lammps-bed-friction.toml).
 #
-#   bash bench/compare-lammps.sh [steps] [repeats]    (defaults 5000, as in.bench, and 3)
+#   bash bench/compare-lammps.sh [steps] [repeats] [frictionless|friction|both]
+#                                (defaults 5000, as in.bench, 3 and both)
 #
 # Each measurement is repeated, the codes taking turns, and the median is reported with the
 # range: on a shared VM a single run can be off by a factor of two either way.
@@ -14,22 +18,26 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-5000}
 repeats=${2:-3}
-shared=../shared/bench
+modes=${3:-both}
+shared=bench/reference
 cemdem=./target/release/cemdem
 [ -x "$cemdem" ] || cargo build --release
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install -y lammps" >&2; exit 1; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-cp "$shared/lammps/bed.data" "$shared/lammps/in.bench" "$work/"
-cat > "$work/in.compare" <<'LMP'
-include in.bench
+cp "$shared/lammps/bed.data" "$shared/lammps/in.bench" "$shared/lammps/in.bench-friction" "$work/"
+
+compare() { # lammps-input cemdem-scene state-tolerance
+input=$1 scene=$2 tolerance=$3
+cat > "$work/in.compare" <<LMP
+include $input
 write_dump all custom final.dump id x y z modify sort id format float %.17g
 LMP
 
 lammps() { # drag procs -> "particle_steps_per_s kinetic_energy_j"
   local drag=$1 procs=$2 launcher=()
   if [ "$procs" -gt 1 ]; then launcher=(mpirun --allow-run-as-root --oversubscribe -np "$procs"); fi
-  (cd "$work" && "${launcher[@]}" lmp -in in.compare -var drag "$drag" -var nsteps "$steps" -log none -screen lammps.out >/dev/null 2>&1 || true)
+  (cd "$work" && "${launcher[@]}" lmp -in in.compare -var drag "$drag" -var nsteps "$steps" -var mu 0.5 -var mur 0.1 -log none -screen lammps.out >/dev/null 2>&1 || true)
   python3 - "$work/lammps.out" <<'PY'
 import re, sys
 text = open(sys.argv[1]).read()
@@ -44,7 +52,7 @@ PY
 }
 
 cemdem_run() { # threads -> "particle_steps_per_s kinetic_energy_j"
-  "$cemdem" bench configs/bench-lammps-bed.toml --steps "$steps" --threads "$1" --dump "$work/cemdem-$1.csv" --json \
+  "$cemdem" bench "$scene" --steps "$steps" --threads "$1" --dump "$work/cemdem-$1.csv" --json \
     | python3 -c "import json,sys; d=json.load(sys.stdin); print(d['particle_steps_per_s'], d['kinetic_energy_j'])"
 }
 
@@ -63,9 +71,10 @@ runs=(); for ((r = 0; r < repeats; r++)); do
   runs+=("$l_exact1 $l_exact2 $l_single1 $l_single2 $c1 $c2")
 done
 
-python3 - "$work" "$ke_exact" "$ke_c1" "$ke_c2" <<'PY'
+echo "== $input against $scene =="
+python3 - "$work" "$ke_exact" "$ke_c1" "$ke_c2" "$tolerance" <<'PY'
 import sys
-work, ke_l, ke1, ke2 = sys.argv[1], *map(float, sys.argv[2:])
+work, ke_l, ke1, ke2, tol = sys.argv[1], *map(float, sys.argv[2:])
 def lammps_positions(path):
     lines = open(path).read().splitlines()
     start = lines.index(next(l for l in lines if l.startswith("ITEM: ATOMS"))) + 1
@@ -80,8 +89,9 @@ dev = max(max(abs(a - b) for a, b in zip(lp[i], cp[i])) for i in lp)
 print(f"same final state: kinetic energy LAMMPS {ke_l:.6e} J, cemdem {ke1:.6e} J (relative difference {abs(ke1 - ke_l) / ke_l:.2e})")
 print(f"                  largest position difference {dev:.3e} m = {dev / 0.75e-6:.2e} of the smallest radius")
 print(f"                  cemdem 1 vs 2 threads identical: {cp == cp2 and ke1 == ke2}")
-ok = abs(ke1 - ke_l) / ke_l < 1e-3 and dev < 1e-3 * 0.75e-6
-print("state check:", "PASS" if ok else "FAIL", "(tolerance: kinetic energy to 1e-3, positions to 1e-3 of the smallest radius)")
+ok = abs(ke1 - ke_l) / ke_l < tol and (tol > 1e-3 or dev < 1e-3 * 0.75e-6)
+what = "positions to 1e-3 of the smallest radius" if tol <= 1e-3 else "positions not compared: frictional contacts amplify rounding"
+print("state check:", "PASS" if ok else "FAIL", f"(tolerance: kinetic energy to {tol:g}, {what})")
 PY
 printf '%s\n' "${runs[@]}" | python3 -c '
 import statistics, sys
@@ -98,3 +108,14 @@ print(f"ratio of medians cemdem / LAMMPS single: {med[4] / med[2]:.2f} (1), {med
 pairs = sorted(c / l for c, l in zip(cols[4], cols[2]))
 print(f"ratio cemdem / LAMMPS single per turn (1 thread): " + ", ".join(f"{p:.2f}" for p in pairs))
 '
+}
+
+case "$modes" in
+  frictionless) compare in.bench configs/bench-lammps-bed.toml 1e-3 ;;
+  friction) compare in.bench-friction configs/bench-lammps-bed-friction.toml 1e-2 ;;
+  both)
+    compare in.bench configs/bench-lammps-bed.toml 1e-3
+    compare in.bench-friction configs/bench-lammps-bed-friction.toml 1e-2
+    ;;
+  *) echo "mode: frictionless, friction or both, got $modes" >&2; exit 2 ;;
+esac

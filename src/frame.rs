@@ -1,6 +1,8 @@
 //! A snapshot of the simulation in particle-id order: what a live run hands to its
 //! observers and what a recording gives back, so every analysis works on both alike.
 
+pub use crate::engine::history::History;
+
 /// Per-particle data that does not change during a run, indexed by particle id.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Particles {
@@ -35,6 +37,30 @@ pub struct Contact {
     pub adhesion: f64,
 }
 
+/// The tangential state of one contact of [`Frame::contacts`], seen from its particle `a`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactFriction {
+    pub history: History,
+    /// Tangential force on `a` [N].
+    pub tangential_force: [f64; 3],
+    /// Rolling resistance torque on `a` [N m].
+    pub rolling_torque: [f64; 3],
+    /// Twisting torque on `a` about the normal from `a` to `b` [N m].
+    pub twisting_torque: f64,
+    /// The Coulomb limit mu_s F_c of the tangential force [N].
+    pub limit: f64,
+    /// Whether the tangential force is at its Coulomb limit.
+    pub sliding: bool,
+}
+
+/// The history of a particle's contact with a wall (0 the floor, then x = 0, x = L, y = 0, y = L).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallHistory {
+    pub particle: u32,
+    pub wall: u8,
+    pub history: History,
+}
+
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Frame {
     pub step: u64,
@@ -48,6 +74,15 @@ pub struct Frame {
     /// frame a complete restart point for velocity Verlet.
     pub force: Vec<[f64; 3]>,
     pub contacts: Vec<Contact>,
+    /// Angular velocities [rad/s] and torques of the last evaluation [N m], by particle id;
+    /// empty in scenes without tangential mechanics.
+    pub angular_velocity: Vec<[f64; 3]>,
+    pub torque: Vec<[f64; 3]>,
+    /// The tangential state of each contact, in the order of `contacts`; empty without
+    /// tangential mechanics.
+    pub friction: Vec<ContactFriction>,
+    /// The wall contacts' histories, by particle id then wall.
+    pub wall_histories: Vec<WallHistory>,
 }
 
 impl Frame {

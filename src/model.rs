@@ -12,6 +12,9 @@ use crate::engine::integrate::{cluster_stable_step, max_stable_step, mean_restit
 use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
+use crate::physics::friction::{
+    Coefficients, TangentialLaw, effective_radius, rotational_drag_coefficient, sphere_inertia,
+};
 use crate::physics::material::{Fluid, Material};
 use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
 use crate::scene::schema::DampingVelocity;
@@ -40,6 +43,10 @@ pub enum ModelError {
         "{file}: {key}: dt = {dt:e} s exceeds {limit:e} s, the integrator's stability limit for the damped contact of {pair} (damping ratio {zeta:.3}); dt = t_c / c needs c >= {c_min:.3} there: raise time.safety_factor or lower time.dt_s"
     )]
     DampedContactUnstable { file: String, key: String, dt: f64, limit: f64, pair: String, zeta: f64, c_min: f64 },
+    #[error(
+        "{file}: time.dt_s = {dt:e} s exceeds {limit:e} s, where the rotational Stokes drag of the {who} flips sign every step and grows; lower time.dt_s, raise the inertia (time.stokes_time_floor_s) or set forces.rotational_drag = false"
+    )]
+    RotationalDragUnstable { file: String, dt: f64, limit: f64, who: String },
 }
 
 /// The damped contact with the smallest stable step of the integrator: the stiffest for its
@@ -148,6 +155,39 @@ pub struct Model {
     pub damped_limit: DampedLimit,
     /// The time step used [s].
     pub dt: f64,
+    /// Tangential mechanics, where the scene has any.
+    pub tangential: Option<TangentialLaw>,
+    /// The shortest rotational Stokes time I / (8 pi eta R^3) of the scene's particles [s]
+    /// and the particle it belongs to, where rotational drag acts: with the predicted
+    /// velocity the drag's flip mode is stable for dt below it, with the half step below twice it.
+    pub rotational_relaxation: Option<(f64, String)>,
+}
+
+/// The oscillators equivalent to a contact's tangential modes, where its coefficients switch
+/// them on: (name, spring-dashpot, mass or moment of inertia [kg or kg m^2]). The sliding mode
+/// moves the contact point against 2/7 of the effective mass (centres and spins together,
+/// `friction::tangential_mode`); the rolling and twisting modes turn the spheres against each
+/// other, the spring k_r R_eff^2 and dashpot gamma_r R_eff^2 against the inertia
+/// 1 / (1/I_a + 1/I_b) (`friction::rolling_mode`).
+pub fn tangential_oscillators(
+    law: &TangentialLaw,
+    mu: &Coefficients,
+    normal: &SpringDashpot,
+    effective_mass: f64,
+    effective_inertia: f64,
+    r_eff: f64,
+) -> Vec<(&'static str, SpringDashpot, f64)> {
+    let r = law.resistances(mu, normal.stiffness, normal.damping, r_eff);
+    let mut out = Vec::new();
+    if mu.sliding > 0.0 {
+        let spring = SpringDashpot { stiffness: r.sliding.stiffness, damping: r.sliding.damping };
+        out.push(("sliding", spring, 2.0 / 7.0 * effective_mass));
+    }
+    if mu.rolling > 0.0 || mu.twisting > 0.0 {
+        let spring = SpringDashpot { stiffness: r.twisting.stiffness, damping: r.twisting.damping };
+        out.push(("rolling and twisting", spring, effective_inertia));
+    }
+    out
 }
 
 impl Model {
@@ -199,6 +239,8 @@ impl Model {
                 restitution: 1.0,
             },
             dt: 0.0,
+            tangential: scene.tangential,
+            rotational_relaxation: None,
         };
         let file = scene.path.display().to_string();
         let bounds = scene.radius_bounds();
@@ -262,6 +304,20 @@ impl Model {
                             c.effective_mass,
                             model.damping_velocity,
                         );
+                        if let Some(law) = model.tangential {
+                            let inertia = 1.0 / (1.0 / model.inertia(mi, ri) + 1.0 / model.inertia(mj, rj));
+                            let modes = tangential_oscillators(
+                                &law,
+                                &law.particles,
+                                &c.contact,
+                                c.effective_mass,
+                                inertia,
+                                effective_radius(ri, rj),
+                            );
+                            for (mode, spring, mass) in modes {
+                                model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
+                            }
+                        }
                         if let Some((gap, k, tw)) = c.well() {
                             if tw < model.critical.collision_time {
                                 model.critical = CriticalPair {
@@ -285,10 +341,34 @@ impl Model {
                 if tc < model.critical.collision_time {
                     model.critical = CriticalPair { description: name(), collision_time: tc };
                 }
-                model.damped_limit.offer(name, &wall, mass, model.damping_velocity);
+                model.damped_limit.offer(&name, &wall, mass, model.damping_velocity);
+                if let Some(law) = model.tangential {
+                    let modes = tangential_oscillators(&law, &law.walls, &wall, mass, model.inertia(mi, r), r);
+                    let wall_name = name();
+                    for (mode, spring, m) in modes {
+                        model.offer_mode(&format!("{wall_name}, {mode} mode"), &spring, m);
+                    }
+                    if law.rotational_drag {
+                        let tau = model.inertia(mi, r) / rotational_drag_coefficient(model.fluid.viscosity, r);
+                        if model.rotational_relaxation.as_ref().is_none_or(|(t, _)| tau < *t) {
+                            let who = format!("{} particle of radius {:.3} um", model.materials[mi].name, r * 1e6);
+                            model.rotational_relaxation = Some((tau, who));
+                        }
+                    }
+                }
             }
         }
         model.dt_stable = model.critical.collision_time / model.safety_factor;
+        if let Some((limit, who)) = model.rotation_drag_limit() {
+            // Half the flip limit: the rotational drag alone damps each step by at most half.
+            if 0.5 * limit < model.dt_stable {
+                model.dt_stable = 0.5 * limit;
+                model.critical = CriticalPair {
+                    description: format!("the rotational Stokes drag of the {who}"),
+                    collision_time: 0.5 * limit * model.safety_factor,
+                };
+            }
+        }
         model.dt = match spec.time.dt_s {
             Some(dt) if dt > model.dt_stable && !spec.time.allow_unstable_dt => {
                 return Err(ModelError::UnstableDt {
@@ -303,6 +383,11 @@ impl Model {
             Some(dt) => dt,
             None => model.dt_stable,
         };
+        if let Some((limit, who)) = model.rotation_drag_limit() {
+            if model.dt > limit && !spec.time.allow_unstable_dt {
+                return Err(ModelError::RotationalDragUnstable { file, dt: model.dt, limit, who });
+            }
+        }
         let limit = &model.damped_limit;
         if model.dt > limit.step && !spec.time.allow_unstable_dt {
             return Err(ModelError::DampedContactUnstable {
@@ -366,6 +451,28 @@ impl Model {
              throw particles out (a worst case: clusters of unequal spheres hold longer); {remedy}",
             self.dt, limit.cluster_step, limit.description
         ))
+    }
+
+    /// Offers a tangential mode's oscillator to the time-step rules: its half period to Eq 28's
+    /// shortest time scale, its stability to the integrator's bound.
+    fn offer_mode(&mut self, description: &str, spring: &SpringDashpot, mass: f64) {
+        let tc = spring.collision_time(mass);
+        if tc < self.critical.collision_time {
+            self.critical = CriticalPair { description: description.to_string(), collision_time: tc };
+        }
+        self.damped_limit.offer(|| description.to_string(), spring, mass, self.damping_velocity);
+    }
+
+    /// The step [s] above which the rotational drag's flip mode grows, and whose it is.
+    pub fn rotation_drag_limit(&self) -> Option<(f64, String)> {
+        let (tau, who) = self.rotational_relaxation.clone()?;
+        Some((tau * (2.0 - self.damping_velocity.prediction()), who))
+    }
+
+    /// Moment of inertia 2/5 m R^2 of a particle of material `m` and radius `r` [kg m^2], from
+    /// its inertial mass (so scaled alike by `time.mass_scale` and the Stokes time floor).
+    pub fn inertia(&self, m: usize, r: f64) -> f64 {
+        sphere_inertia(self.inertial_mass(m, r), r)
     }
 
     pub fn pair(&self, mi: usize, mj: usize) -> &MaterialPair {

@@ -24,6 +24,56 @@ pub struct Structure {
     pub largest_cluster: usize,
     /// Number of clusters of size 1, 2-3, 4-7, 8-15, ... (powers of two).
     pub cluster_size_histogram: Vec<usize>,
+    /// The tangential state of the contacts, in scenes with tangential mechanics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction: Option<Mobilisation>,
+}
+
+/// How much of their sliding friction the contacts use.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mobilisation {
+    /// Contacts whose tangential force is at its Coulomb limit, over all contacts [-].
+    pub sliding_fraction: f64,
+    /// Contacts by mobilised friction |F_t| / (mu_s F_c) in ten bins of 0.1 from 0 to 1 (1
+    /// itself, a sliding contact, in the last).
+    pub mobilised_histogram: Vec<usize>,
+    /// Mean mobilised friction |F_t| / (mu_s F_c) [-].
+    pub mean_mobilised: f64,
+}
+
+/// The mobilisation as one line of a report: sliding fraction, mean and histogram.
+pub fn mobilisation_line(m: &Mobilisation, indent: &str) -> String {
+    let bins: Vec<String> = m.mobilised_histogram.iter().map(|c| c.to_string()).collect();
+    format!(
+        "{indent}friction         {:.1} % of contacts sliding, mean |F_t| / (mu_s F_c) {:.3}, by tenths 0-1: {}",
+        100.0 * m.sliding_fraction,
+        m.mean_mobilised,
+        bins.join(" ")
+    )
+}
+
+impl Mobilisation {
+    fn of(frame: &Frame) -> Option<Mobilisation> {
+        let touching: Vec<_> =
+            frame.contacts.iter().zip(&frame.friction).filter(|(c, _)| c.gap < 0.0).map(|(_, f)| f).collect();
+        if frame.friction.is_empty() || touching.is_empty() {
+            return None;
+        }
+        let mut mobilised_histogram = vec![0; 10];
+        let mut sum = 0.0;
+        for f in &touching {
+            let t = f.tangential_force;
+            let m =
+                if f.limit > 0.0 { ((t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() / f.limit).min(1.0) } else { 0.0 };
+            mobilised_histogram[((m * 10.0) as usize).min(9)] += 1;
+            sum += m;
+        }
+        Some(Mobilisation {
+            sliding_fraction: touching.iter().filter(|f| f.sliding).count() as f64 / touching.len() as f64,
+            mobilised_histogram,
+            mean_mobilised: sum / touching.len() as f64,
+        })
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
@@ -101,6 +151,7 @@ pub fn analyse(frame: &Frame, particles: &Particles) -> Structure {
         clusters: sizes.len(),
         largest_cluster: sizes.iter().copied().max().unwrap_or(0),
         cluster_size_histogram,
+        friction: Mobilisation::of(frame),
     }
 }
 

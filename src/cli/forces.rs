@@ -133,6 +133,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         );
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));
+        if let Some(law) = &model.tangential {
+            print_tangential(&model, law, &inter, (mi, r1), (mj, r2));
+        }
         println!();
         println!("{:>12} {:>14} {:>14} {:>14}", "d [nm]", "F_vdW [N]", "F_EDL [N]", "F_adh [N]");
         for (d, fv, fe, fa) in &rows {
@@ -144,4 +147,59 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("F_adh: the force applied (held at its d = 0 value in overlap, shifted to zero at the cutoff).");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The tangential mechanics of the pair and the scene's step bounds from them.
+fn print_tangential(
+    model: &Model,
+    law: &cemdem::physics::friction::TangentialLaw,
+    inter: &cemdem::model::Interaction,
+    (mi, r1): (usize, f64),
+    (mj, r2): (usize, f64),
+) {
+    use cemdem::physics::friction::effective_radius;
+    let (p, w) = (&law.particles, &law.walls);
+    let r_eff = effective_radius(r1, r2);
+    let res = law.resistances(p, inter.contact.stiffness, inter.contact.damping, r_eff);
+    println!(
+        "friction        mu_s {}, mu_r {}, mu_t {} (walls {}, {}, {}); rotational drag {}",
+        p.sliding, p.rolling, p.twisting, w.sliding, w.rolling, w.twisting, law.rotational_drag
+    );
+    println!(
+        "sliding         k_t {:.4e} N/m, gamma_t {:.4e} kg/s, limit mu_s F_c",
+        res.sliding.stiffness, res.sliding.damping
+    );
+    println!(
+        "rolling         k_r {:.4e} N/m, gamma_r {:.4e} kg/s at R_eff = {:.4} um, limit mu_r F_c R_eff",
+        res.rolling.stiffness,
+        res.rolling.damping,
+        r_eff / UM
+    );
+    println!(
+        "twisting        k {:.4e} N m/rad, gamma {:.4e} N m s/rad, limit mu_t F_c R_eff",
+        res.twisting.stiffness, res.twisting.damping
+    );
+    let inertia = 1.0 / (1.0 / model.inertia(mi, r1) + 1.0 / model.inertia(mj, r2));
+    let prediction = model.damping_velocity.prediction();
+    for (mode, spring, mass) in
+        cemdem::model::tangential_oscillators(law, p, &inter.contact, inter.effective_mass, inertia, r_eff)
+    {
+        let (omega0, zeta) = spring.frequency_and_damping_ratio(mass);
+        println!(
+            "{mode} mode   half period {:.4e} s, damping ratio {zeta:.4}, dt integrator {:.4e} s",
+            spring.collision_time(mass),
+            max_stable_step(omega0, zeta, prediction)
+        );
+    }
+    if let Some((limit, who)) = model.rotation_drag_limit() {
+        println!("rotational drag dt below {limit:.4e} s (its flip limit; the {who})");
+    }
+    println!(
+        "scene dt        {:.4e} s; shortest time scale: {} ({:.4e} s); integrator limit {:.4e} s ({})",
+        model.dt,
+        model.critical.description,
+        model.critical.collision_time,
+        model.damped_limit.step,
+        model.damped_limit.description
+    );
 }

@@ -177,6 +177,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 r.structure.contacts
             );
             println!("  clusters {} (largest {})", r.clusters, r.structure.largest_cluster);
+            if let Some(m) = &r.structure.friction {
+                println!("{}", cemdem::analysis::structure::mobilisation_line(m, "  "));
+            }
             print!("{}", levels_table(&r.levels, "  "));
         }
     }

@@ -200,6 +200,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
             r.structure.contacts, r.mean_coordination, r.structure.rattlers
         )?;
         writeln!(text, "  clusters         {} (largest {})", r.clusters, r.structure.largest_cluster)?;
+        if let Some(m) = &r.structure.friction {
+            writeln!(text, "{}", cemdem::analysis::structure::mobilisation_line(m, "  "))?;
+        }
         writeln!(text, "  kinetic energy   {:.4e} J", r.kinetic_energy_j)?;
         writeln!(text, "  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin)?;
         writeln!(text, "  recording        {}", out.display())?;
@@ -306,6 +309,12 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("skin_m", format!("{:e}", scene.skin));
     put("fluid", format!("{:?}", m.fluid));
     put("debye_parameter_per_m", format!("{:e}", m.fluid.debye_parameter()));
+    if let Some(t) = &m.tangential {
+        put("tangential", format!("{t:?}"));
+        if let Some((tau, who)) = &m.rotational_relaxation {
+            put("rotational_relaxation_s", format!("{tau:e} ({who})"));
+        }
+    }
     if let Some(r) = resumed {
         put("resumed_from", r.display().to_string());
     }

@@ -6,17 +6,20 @@
 
 pub mod domain;
 pub mod forces;
+pub mod history;
 pub mod integrate;
 pub mod neighbours;
 pub mod state;
+pub mod tangential;
 pub mod watchdog;
 
-use crate::frame::{Contact, Frame, Particles};
+use crate::frame::{Contact, ContactFriction, Frame, Particles, WallHistory};
 use crate::model::Model;
 use crate::scene::Scene;
 use crate::scene::insertion::Seeded;
 use domain::Domain;
 use glam::{DVec3, DVec4};
+use history::ContactHistory;
 use neighbours::NeighbourList;
 use state::State;
 use std::time::Instant;
@@ -40,6 +43,9 @@ pub struct Simulation {
     pub state: State,
     pub neighbours: NeighbourList,
     pair_slots: Vec<DVec4>,
+    /// The contacts' histories, in scenes with tangential mechanics.
+    pub contact_history: Option<ContactHistory>,
+    load_slots: Vec<tangential::PairLoad>,
     pub step: u64,
     /// Simulated time [s]; step * dt, kept as a product so that it does not drift.
     pub time: f64,
@@ -56,7 +62,11 @@ impl Simulation {
         let mut sim = Simulation::assemble(scene, model, particles)?;
         sim.refresh();
         integrate::own_forces(&mut sim.state, &sim.domain);
-        forces::add_pair_forces(&mut sim.state, &sim.model, &sim.neighbours, &sim.domain, &mut sim.pair_slots);
+        if sim.contact_history.is_some() {
+            tangential::open_spins(&mut sim.state, &sim.model, &sim.domain, false, false);
+        }
+        sim.pair_forces(0.0);
+        sim.stage_times = StageTimes::default();
         Ok(sim)
     }
 
@@ -73,9 +83,11 @@ impl Simulation {
                 periodic_sides: scene.spec.domain.periodic_sides,
             },
             neighbours: NeighbourList::new(scene.skin),
+            contact_history: model.tangential.map(|_| ContactHistory::default()),
             model,
             state,
             pair_slots: Vec::new(),
+            load_slots: Vec::new(),
             step: 0,
             time: 0.0,
             stage_times: StageTimes::default(),
@@ -103,6 +115,23 @@ impl Simulation {
                 st.velocity[i],
             );
         }
+        if let Some(rot) = &mut st.rotation {
+            for i in 0..st.id.len() {
+                let id = st.id[i] as usize;
+                rot.omega[i] = frame.angular_velocity.get(id).map_or(DVec3::ZERO, |w| DVec3::from_array(*w));
+                rot.torque[i] = frame.torque.get(id).map_or(DVec3::ZERO, |t| DVec3::from_array(*t));
+            }
+            let index: std::collections::HashMap<u32, usize> =
+                st.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            for w in &frame.wall_histories {
+                if let (Some(&i), true) = (index.get(&w.particle), (w.wall as usize) < state::WALLS) {
+                    rot.walls[i][w.wall as usize] = w.history;
+                }
+            }
+        }
+        if let Some(h) = &mut sim.contact_history {
+            h.set_saved(frame.contacts.iter().zip(&frame.friction).map(|(c, f)| ((c.a, c.b), f.history)).collect());
+        }
         sim.step = frame.step;
         sim.time = frame.time;
         sim.refresh();
@@ -112,7 +141,64 @@ impl Simulation {
     /// Rebuilds the neighbour list and memory order now. Runs do this after every recorded
     /// frame, so that a run resumed from a frame repeats the original bit for bit.
     pub fn refresh(&mut self) {
+        if let Some(h) = &mut self.contact_history {
+            h.save(&self.state, &self.neighbours);
+        }
         self.neighbours.rebuild(&mut self.state, &self.model, &self.domain);
+        if let Some(h) = &mut self.contact_history {
+            h.restore(&self.state, &self.neighbours);
+        }
+    }
+
+    /// Adds the pair forces (and, with tangential mechanics, torques) to the particles' own,
+    /// the displacements growing by `dt_growth` [s].
+    fn pair_forces(&mut self, dt_growth: f64) {
+        let t0 = Instant::now();
+        match &mut self.contact_history {
+            None => forces::add_pair_forces(
+                &mut self.state,
+                &self.model,
+                &self.neighbours,
+                &self.domain,
+                &mut self.pair_slots,
+            ),
+            Some(h) => tangential::add_pair_loads(
+                &mut self.state,
+                &self.model,
+                &self.neighbours,
+                &self.domain,
+                h,
+                &mut self.load_slots,
+                dt_growth,
+            ),
+        }
+        self.stage_times.forces += t0.elapsed().as_secs_f64();
+    }
+
+    /// [`Simulation::advance_by`] with tangential mechanics: the same stages with the spins'
+    /// passes beside the translational ones, and no fusion of forces and integration.
+    fn advance_with_spins(&mut self, n: u64) {
+        let dt = self.model.dt;
+        let mut close_previous = false;
+        for _ in 0..n {
+            let t0 = Instant::now();
+            let moved = kick_drift(&self.model, &self.domain, &self.neighbours, close_previous).all(&mut self.state);
+            tangential::open_spins(&mut self.state, &self.model, &self.domain, close_previous, true);
+            let t1 = Instant::now();
+            self.stage_times.integration += (t1 - t0).as_secs_f64();
+            if self.neighbours.is_stale(moved) {
+                self.refresh();
+            }
+            self.stage_times.neighbours += t1.elapsed().as_secs_f64();
+            self.pair_forces(dt);
+            self.step += 1;
+            close_previous = true;
+        }
+        let t2 = Instant::now();
+        integrate::kick(&mut self.state, dt);
+        tangential::kick_spins(&mut self.state, dt);
+        self.stage_times.integration += t2.elapsed().as_secs_f64();
+        self.time = self.step as f64 * dt;
     }
 
     /// Advances one time step.
@@ -128,6 +214,9 @@ impl Simulation {
     pub fn advance_by(&mut self, n: u64) {
         if n == 0 {
             return;
+        }
+        if self.contact_history.is_some() {
+            return self.advance_with_spins(n);
         }
         let t0 = Instant::now();
         let mut moved = kick_drift(&self.model, &self.domain, &self.neighbours, false).all(&mut self.state);
@@ -200,7 +289,11 @@ impl Simulation {
 
     /// Bytes the engine holds for its particles and neighbour list.
     pub fn memory_bytes(&self) -> usize {
-        self.state.bytes() + self.neighbours.bytes() + self.pair_slots.capacity() * std::mem::size_of::<DVec4>()
+        self.state.bytes()
+            + self.neighbours.bytes()
+            + self.pair_slots.capacity() * std::mem::size_of::<DVec4>()
+            + self.contact_history.as_ref().map_or(0, ContactHistory::bytes)
+            + tangential::slot_bytes(&self.load_slots)
     }
 
     pub fn particles(&self) -> Particles {
@@ -217,8 +310,15 @@ impl Simulation {
 
     /// The interacting pairs now: in contact, or within their adhesion cutoff.
     pub fn contacts(&self) -> Vec<Contact> {
+        self.contacts_with_friction().0
+    }
+
+    /// [`Simulation::contacts`], sorted by ids, and with tangential mechanics each one's
+    /// tangential state (else none), seen from its lower id.
+    pub fn contacts_with_friction(&self) -> (Vec<Contact>, Vec<ContactFriction>) {
         let (st, list) = (&self.state, &self.neighbours);
         let mut out = Vec::new();
+        let mut friction = Vec::new();
         for k in 0..list.len() {
             let (a, b) = (list.first[k] as usize, list.second[k] as usize);
             let p = &list.params;
@@ -238,9 +338,24 @@ impl Simulation {
             };
             let (ia, ib) = (st.id[a], st.id[b]);
             out.push(Contact { a: ia.min(ib), b: ia.max(ib), gap, normal_force, adhesion });
+            if let Some(h) = &self.contact_history {
+                let p = h.pairs[k];
+                // Seen from the lower id: the force and torques on the other are their opposites.
+                let s = if ia < ib { 1.0 } else { -1.0 };
+                friction.push(ContactFriction {
+                    history: if ia < ib { p.history } else { p.history.seen_from_other() },
+                    tangential_force: (s * p.tangential_force).to_array(),
+                    rolling_torque: (s * p.rolling_torque).to_array(),
+                    twisting_torque: s * p.twisting_torque,
+                    limit: p.limit,
+                    sliding: p.sliding,
+                });
+            }
         }
-        out.sort_unstable_by_key(|c| (c.a, c.b));
-        out
+        let mut order: Vec<usize> = (0..out.len()).collect();
+        order.sort_unstable_by_key(|&j| (out[j].a, out[j].b));
+        let friction = if friction.is_empty() { friction } else { order.iter().map(|&j| friction[j]).collect() };
+        (order.iter().map(|&j| out[j]).collect(), friction)
     }
 
     /// The state in id order, with its contact network.
@@ -252,13 +367,26 @@ impl Simulation {
             position: vec![[0.0; 3]; n],
             velocity: vec![[0.0; 3]; n],
             force: vec![[0.0; 3]; n],
-            contacts: self.contacts(),
+            ..Default::default()
         };
+        (f.contacts, f.friction) = self.contacts_with_friction();
         for i in 0..n {
             let id = self.state.id[i] as usize;
             f.position[id] = self.state.position(i).to_array();
             f.velocity[id] = self.state.velocity[i].to_array();
             f.force[id] = self.state.force[i].truncate().to_array();
+        }
+        if let Some(rot) = &self.state.rotation {
+            (f.angular_velocity, f.torque) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+            for i in 0..n {
+                let id = self.state.id[i] as usize;
+                f.angular_velocity[id] = rot.omega[i].to_array();
+                f.torque[id] = rot.torque[i].to_array();
+                for (w, h) in rot.walls[i].iter().enumerate().filter(|(_, h)| !h.is_zero()) {
+                    f.wall_histories.push(WallHistory { particle: id as u32, wall: w as u8, history: *h });
+                }
+            }
+            f.wall_histories.sort_unstable_by_key(|w| (w.particle, w.wall));
         }
         f
     }

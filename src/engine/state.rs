@@ -1,8 +1,59 @@
 //! Particle state as a structure of arrays, in the memory order the neighbour search chose.
 
+use super::history::History;
 use crate::model::Model;
+use crate::physics::friction::rotational_drag_coefficient;
 use crate::scene::insertion::Seeded;
 use glam::{DVec3, DVec4};
+
+/// The walls a particle can touch, in the order of [`Rotation::walls`]: the floor, then the
+/// sides at x = 0, x = L, y = 0, y = L.
+pub const WALLS: usize = 5;
+
+/// The rotational state of the particles of a scene with tangential mechanics; scenes without
+/// them hold none, and their particles do not turn.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Rotation {
+    /// Angular velocity [rad/s].
+    pub omega: Vec<DVec3>,
+    /// The angular velocity the step will end with, predicted from the last torque as the
+    /// translational one is (`Kinematics::predicted_velocity`) [rad/s]: the dashpots of the
+    /// tangential mechanics and the rotational drag see it.
+    pub predicted: Vec<DVec3>,
+    /// Torque of the last evaluation [N m].
+    pub torque: Vec<DVec3>,
+    /// 1 / moment of inertia, 1 / (2/5 m R^2) with the inertial mass [1/(kg m^2)].
+    pub inv_inertia: Vec<f64>,
+    /// Rotational Stokes drag coefficient 8 pi eta R^3 [N m s]; zero without it.
+    pub drag: Vec<f64>,
+    /// The histories of each particle's contacts with the walls ([`WALLS`]).
+    pub walls: Vec<[History; WALLS]>,
+}
+
+impl Rotation {
+    fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&o| v[o as usize]).collect();
+        }
+        apply(&mut self.omega, order);
+        apply(&mut self.predicted, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.drag, order);
+        apply(&mut self.walls, order);
+    }
+
+    fn bytes(&self) -> usize {
+        self.omega.capacity() * 72
+            + self.inv_inertia.capacity() * 16
+            + self.walls.capacity() * std::mem::size_of::<[History; WALLS]>()
+    }
+
+    /// Rotational kinetic energy sum I omega^2 / 2 [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        self.omega.iter().zip(&self.inv_inertia).map(|(w, ii)| 0.5 * w.length_squared() / ii).sum()
+    }
+}
 
 /// A particle's position and predicted velocity, each padded to four lanes, so that the pair
 /// kernel loads each with one aligned vector load and the pair's two particles cost two cache
@@ -88,6 +139,8 @@ pub struct State {
     /// Wall contact stiffness [N/m] and damping [kg/s].
     pub wall_stiffness: Vec<f64>,
     pub wall_damping: Vec<f64>,
+    /// Spins, torques and wall histories, in scenes with tangential mechanics.
+    pub rotation: Option<Rotation>,
 }
 
 impl State {
@@ -116,6 +169,19 @@ impl State {
             s.body_force.push(model.body_force(p.material, p.radius));
             s.wall_stiffness.push(wall.stiffness);
             s.wall_damping.push(wall.damping);
+            if let Some(law) = &model.tangential {
+                let r = s.rotation.get_or_insert_with(Rotation::default);
+                r.omega.push(DVec3::ZERO);
+                r.predicted.push(DVec3::ZERO);
+                r.torque.push(DVec3::ZERO);
+                r.inv_inertia.push(1.0 / model.inertia(p.material, p.radius));
+                r.drag.push(if law.rotational_drag {
+                    rotational_drag_coefficient(model.fluid.viscosity, p.radius)
+                } else {
+                    0.0
+                });
+                r.walls.push([History::default(); WALLS]);
+            }
         }
         Ok(s)
     }
@@ -150,6 +216,9 @@ impl State {
         apply(&mut self.body_force, order);
         apply(&mut self.wall_stiffness, order);
         apply(&mut self.wall_damping, order);
+        if let Some(r) = &mut self.rotation {
+            r.permute(order);
+        }
     }
 
     /// Bytes held by the arrays.
@@ -168,6 +237,7 @@ impl State {
             + b(&self.body_force)
             + b(&self.wall_stiffness)
             + b(&self.wall_damping)
+            + self.rotation.as_ref().map_or(0, Rotation::bytes)
     }
 
     /// Kinetic energy sum m v^2 / 2 [J].

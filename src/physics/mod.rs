@@ -10,6 +10,7 @@ pub mod constants;
 pub mod contact;
 pub mod double_layer;
 pub mod drag;
+pub mod friction;
 pub mod material;
 pub mod pair;
 pub mod retardation;

@@ -178,16 +178,7 @@ impl Output {
             Msg::Frame(frame, stats) => {
                 let t = nanos(frame.time);
                 self.write(TOPIC_PARTICLES, t, &point_cloud::encode(&frame, &self.particles).encode_to_vec())?;
-                let c = &frame.contacts;
-                let contacts = Contacts {
-                    step: frame.step,
-                    time_s: frame.time,
-                    a: c.iter().map(|c| c.a).collect(),
-                    b: c.iter().map(|c| c.b).collect(),
-                    gap_m: c.iter().map(|c| c.gap).collect(),
-                    normal_force_n: c.iter().map(|c| c.normal_force).collect(),
-                    adhesion_n: c.iter().map(|c| c.adhesion).collect(),
-                };
+                let contacts = Contacts::of(&frame);
                 self.write(TOPIC_CONTACTS, t, &contacts.encode_to_vec())?;
                 let s = Stats {
                     step: frame.step,

@@ -5,7 +5,7 @@ use super::mcap_writer::{
     METADATA_NAME, TOPIC_CONTACTS, TOPIC_EVENTS, TOPIC_PARTICLE_TABLE, TOPIC_PARTICLES, TOPIC_STATS,
 };
 use super::point_cloud;
-use super::schema::{Contacts, Event, ParticleTable, Stats};
+use super::schema::{self, Contacts, Event, ParticleTable, Stats};
 use crate::frame::{Contact, Frame, Particles};
 use foxglove::messages::PointCloud;
 use mcap::records::Record;
@@ -148,11 +148,16 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
         }
         TOPIC_PARTICLES => {
             let cloud = PointCloud::decode(data).map_err(bad)?;
-            let (p, v, f) = point_cloud::decode(&cloud)?;
-            if p.len() != rec.particles.len() {
-                return Err(format!("a frame holds {} particles, the particle table {}", p.len(), rec.particles.len()));
+            let d = point_cloud::decode(&cloud)?;
+            if d.position.len() != rec.particles.len() {
+                return Err(format!(
+                    "a frame holds {} particles, the particle table {}",
+                    d.position.len(),
+                    rec.particles.len()
+                ));
             }
-            (pending.position, pending.velocity, pending.force) = (p, v, f);
+            (pending.position, pending.velocity, pending.force) = (d.position, d.velocity, d.force);
+            (pending.angular_velocity, pending.torque) = (d.angular_velocity, d.torque);
         }
         TOPIC_CONTACTS => {
             let c = Contacts::decode(data).map_err(bad)?;
@@ -167,6 +172,7 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
                     adhesion: c.adhesion_n[k],
                 })
                 .collect();
+            (pending.friction, pending.wall_histories) = schema::friction_of(&c)?;
         }
         TOPIC_STATS => {
             Stats::decode(data).map_err(bad)?;

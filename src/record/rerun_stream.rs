@@ -173,6 +173,24 @@ pub fn log_frame(rec: &RecordingStream, frame: &Frame, stats: &FrameStats, parti
                     .map(|c| (0.25 * particles.radius[c.a as usize].min(particles.radius[c.b as usize])) as f32),
             ),
     )?;
+    if !frame.friction.is_empty() {
+        // Sliding contacts (at their Coulomb limit) once more, thicker and in Okabe-Ito
+        // yellow: distinct from the blue-to-red adhesion scale for any colour vision.
+        let sliding: Vec<usize> = (0..frame.contacts.len()).filter(|&k| frame.friction[k].sliding).collect();
+        let c = &frame.contacts;
+        rec.log(
+            "sliding_contacts",
+            &rerun::LineStrips3D::new(
+                sliding.iter().map(|&k| [positions[c[k].a as usize], positions[c[k].b as usize]]),
+            )
+            .with_colors([rerun::Color::from_rgb(240, 228, 66)])
+            .with_radii(
+                sliding
+                    .iter()
+                    .map(|&k| (0.4 * particles.radius[c[k].a as usize].min(particles.radius[c[k].b as usize])) as f32),
+            ),
+        )?;
+    }
     rec.log("stats/kinetic_energy_j", &rerun::Scalars::new([stats.kinetic_energy]))?;
     rec.log("stats/max_speed_m_per_s", &rerun::Scalars::new([stats.max_speed]))?;
     rec.log("stats/contacts", &rerun::Scalars::new([stats.contacts as f64]))?;

@@ -5,6 +5,7 @@ pub mod insertion;
 pub mod schema;
 
 use crate::physics::constants::{NM, UM};
+use crate::physics::friction::{Coefficients, TangentialLaw};
 use crate::physics::material::{Fluid, Material};
 use distribution::Distribution;
 use schema::SceneFile;
@@ -73,6 +74,9 @@ pub struct Scene {
     pub cutoff: CutoffRule,
     /// Verlet skin [m].
     pub skin: f64,
+    /// Tangential mechanics; `None` where every friction coefficient is 0, and the contacts
+    /// are central as in the paper.
+    pub tangential: Option<TangentialLaw>,
 }
 
 impl Scene {
@@ -335,6 +339,7 @@ impl Validator<'_> {
         self.positive("watchdog.max_overlap_over_rmin", spec.watchdog.max_overlap_over_rmin)?;
         self.positive("watchdog.max_speed_m_per_s", spec.watchdog.max_speed_m_per_s)?;
         let skin = self.positive("neighbours.skin_um", spec.neighbours.skin_um.unwrap_or(0.3))? * UM;
+        let tangential = self.tangential(&spec)?;
         let name = spec.name.clone().unwrap_or_else(|| {
             self.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into())
         });
@@ -352,7 +357,54 @@ impl Validator<'_> {
             min_separation,
             cutoff,
             skin,
+            tangential,
         })
+    }
+
+    /// `[contact]`'s friction keys, `[walls]` and `forces.rotational_drag`, resolved: `None`
+    /// where every coefficient is 0, so that such a scene runs the central-force engine.
+    fn tangential(&self, spec: &SceneFile) -> Result<Option<TangentialLaw>, SceneError> {
+        let (c, w) = (&spec.contact, &spec.walls);
+        let ratio = |key: &str, v: Option<f64>, default: f64| -> Result<f64, SceneError> {
+            match v {
+                None => Ok(default),
+                Some(x) => self.at_least(key, x, 0.0),
+            }
+        };
+        let particles = Coefficients {
+            sliding: ratio("contact.sliding_friction", c.sliding_friction, 0.0)?,
+            rolling: ratio("contact.rolling_friction", c.rolling_friction, 0.0)?,
+            twisting: ratio("contact.twisting_friction", c.twisting_friction, 0.0)?,
+        };
+        let walls = Coefficients {
+            sliding: ratio("walls.sliding_friction", w.sliding_friction, particles.sliding)?,
+            rolling: ratio("walls.rolling_friction", w.rolling_friction, particles.rolling)?,
+            twisting: ratio("walls.twisting_friction", w.twisting_friction, particles.twisting)?,
+        };
+        let d = TangentialLaw::DEFAULT_RATIO;
+        let law = TangentialLaw {
+            particles,
+            walls,
+            tangential_stiffness_ratio: ratio("contact.tangential_stiffness_ratio", c.tangential_stiffness_ratio, d)?,
+            tangential_damping_ratio: ratio("contact.tangential_damping_ratio", c.tangential_damping_ratio, d)?,
+            rolling_stiffness_ratio: ratio("contact.rolling_stiffness_ratio", c.rolling_stiffness_ratio, d)?,
+            rolling_damping_ratio: ratio("contact.rolling_damping_ratio", c.rolling_damping_ratio, d)?,
+            rotational_drag: spec.forces.rotational_drag.unwrap_or(spec.forces.drag),
+        };
+        let springs = [
+            ("contact.tangential_stiffness_ratio", law.tangential_stiffness_ratio, particles.sliding + walls.sliding),
+            (
+                "contact.rolling_stiffness_ratio",
+                law.rolling_stiffness_ratio,
+                particles.rolling + particles.twisting + walls.rolling + walls.twisting,
+            ),
+        ];
+        for (key, k, used) in springs {
+            if used > 0.0 && k == 0.0 {
+                return Err(self.err(key, "must be > 0 where its friction coefficient is: a slider needs a spring"));
+            }
+        }
+        Ok((particles.any() || walls.any()).then_some(law))
     }
 
     fn csv(

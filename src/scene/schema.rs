@@ -28,6 +28,8 @@ pub struct SceneFile {
     pub adhesion: AdhesionSpec,
     #[serde(default)]
     pub contact: ContactSpec,
+    #[serde(default)]
+    pub walls: WallsSpec,
     pub time: TimeSpec,
     #[serde(default)]
     pub neighbours: NeighbourSpec,
@@ -134,6 +136,9 @@ pub struct ForcesSpec {
     pub double_layer: bool,
     /// Buoyancy (the paper does not mention it).
     pub buoyancy: bool,
+    /// Rotational Stokes drag, torque -8 pi eta R^3 omega, in scenes with tangential
+    /// mechanics; default: as `drag`.
+    pub rotational_drag: Option<bool>,
 }
 
 impl Default for ForcesSpec {
@@ -145,6 +150,7 @@ impl Default for ForcesSpec {
             van_der_waals: true,
             double_layer: true,
             buoyancy: false,
+            rotational_drag: None,
         }
     }
 }
@@ -168,6 +174,37 @@ pub struct ContactSpec {
     pub restitution: Option<f64>,
     /// One damping coefficient for all contacts [kg/s], instead of `restitution`.
     pub damping_kg_per_s: Option<f64>,
+    /// Sliding friction coefficient mu_s [ratio]: the tangential force is limited to mu_s F_c,
+    /// F_c the contact's spring-plus-dashpot force. Default 0 (no tangential force).
+    pub sliding_friction: Option<f64>,
+    /// Rolling friction coefficient mu_r [ratio]: the rolling resistance force is limited to
+    /// mu_r F_c (a torque of at most mu_r F_c R_eff). Default 0.
+    pub rolling_friction: Option<f64>,
+    /// Twisting friction coefficient mu_t [ratio]: the twisting torque is limited to
+    /// mu_t F_c R_eff. Default 0.
+    pub twisting_friction: Option<f64>,
+    /// Tangential stiffness over normal stiffness k_t / k_n [ratio]; default 2/7, which gives
+    /// the tangential mode the normal mode's frequency.
+    pub tangential_stiffness_ratio: Option<f64>,
+    /// Tangential damping over normal damping gamma_t / gamma_n [ratio]; default 2/7, which
+    /// with the default stiffness ratio gives the tangential mode the normal damping ratio.
+    pub tangential_damping_ratio: Option<f64>,
+    /// Rolling (and twisting) stiffness over normal stiffness k_r / k_n [ratio]; default 2/7.
+    pub rolling_stiffness_ratio: Option<f64>,
+    /// Rolling (and twisting) damping over normal damping gamma_r / gamma_n [ratio]; default 2/7.
+    pub rolling_damping_ratio: Option<f64>,
+}
+
+/// Friction of the floor and side walls; each key defaults to its `[contact]` value.
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct WallsSpec {
+    /// Sliding friction coefficient of particle-wall contacts [ratio].
+    pub sliding_friction: Option<f64>,
+    /// Rolling friction coefficient of particle-wall contacts [ratio].
+    pub rolling_friction: Option<f64>,
+    /// Twisting friction coefficient of particle-wall contacts [ratio].
+    pub twisting_friction: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
