@@ -32,10 +32,13 @@ pub struct Args {
     /// One JSON object.
     #[arg(long)]
     json: bool,
+    /// Override a scene value, as `cemdem run --set` does (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
 }
 
 pub fn main(args: Args) -> Result<ExitCode> {
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load_with(&args.scene, &args.set)?;
     let model = Model::new(&scene)?;
     let material = |s: &str| {
         scene.material_index(s).with_context(|| {

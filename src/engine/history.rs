@@ -48,6 +48,8 @@ pub struct PairState {
     pub limit: f64,
     /// Whether the tangential force is at its Coulomb limit.
     pub sliding: bool,
+    /// Whether the pair touched at the last evaluation: only such a pair has state to clear.
+    pub touching: bool,
 }
 
 /// The histories of the touching pairs, keyed by the ids of their particles, lower id first,
@@ -104,6 +106,7 @@ impl ContactHistory {
             if let Ok(j) = self.saved.binary_search_by_key(&key, |e| e.0) {
                 let h = self.saved[j].1;
                 self.pairs[k].history = if ia < ib { h } else { h.seen_from_other() };
+                self.pairs[k].touching = true;
             }
         }
         self.saved.clear();

@@ -126,6 +126,7 @@ impl Simulation {
             for w in &frame.wall_histories {
                 if let (Some(&i), true) = (index.get(&w.particle), (w.wall as usize) < state::WALLS) {
                     rot.walls[i][w.wall as usize] = w.history;
+                    rot.touching_walls[i] = true;
                 }
             }
         }

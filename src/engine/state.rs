@@ -28,6 +28,9 @@ pub struct Rotation {
     pub drag: Vec<f64>,
     /// The histories of each particle's contacts with the walls ([`WALLS`]).
     pub walls: Vec<[History; WALLS]>,
+    /// Whether the particle touched a wall at the last evaluation: only then has it wall
+    /// histories to clear.
+    pub touching_walls: Vec<bool>,
 }
 
 impl Rotation {
@@ -41,6 +44,7 @@ impl Rotation {
         apply(&mut self.inv_inertia, order);
         apply(&mut self.drag, order);
         apply(&mut self.walls, order);
+        apply(&mut self.touching_walls, order);
     }
 
     fn bytes(&self) -> usize {
@@ -181,6 +185,7 @@ impl State {
                     0.0
                 });
                 r.walls.push([History::default(); WALLS]);
+                r.touching_walls.push(false);
             }
         }
         Ok(s)

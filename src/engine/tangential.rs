@@ -38,6 +38,8 @@ struct Spins<'a> {
     velocity: &'a [DVec3],
     omega: &'a [DVec3],
     predicted: &'a [DVec3],
+    /// `DampingVelocity::prediction`: 0 where the predicted velocities are the half-step ones.
+    prediction: f64,
 }
 
 /// The force and torques of pair `k`, and its state after the step (history and what the
@@ -63,11 +65,15 @@ fn pair_load(
     let (a, b) = (&kin[ia], &kin[ib]);
     let d = domain.separation(a.position(), b.position());
     let r = d.length();
-    let n = d / r;
+    let n = d * (1.0 / r);
     let (ra, rb) = (a.radius(), b.radius());
     let gap = r - (ra + rb);
     if gap >= 0.0 {
-        *pair = PairState::default();
+        // Most listed pairs do not touch: a store of the whole state for each would cost more
+        // than the rest of their evaluation.
+        if pair.touching {
+            *pair = PairState::default();
+        }
         let p = &list.params;
         let attraction = if gap < p.cutoff[k] {
             model.adhesion_out_of_contact(a.material(), b.material(), ra, rb, p.shift[k], gap)
@@ -82,16 +88,24 @@ fn pair_load(
     let repulsive = kn * -gap + gn * approach;
     let mut force = -(repulsive - f64::from(list.params.adhesion_in_contact[k])) * n;
     let (arm_a, arm_b) = (ra + 0.5 * gap, rb + 0.5 * gap);
-    let r_eff = ra * rb / (ra + rb);
     let mu = &law.particles;
+    let r_eff = if mu.rolling > 0.0 || mu.twisting > 0.0 { ra * rb / (ra + rb) } else { 0.0 };
     let res = law.resistances(mu, kn, gn, r_eff);
+    pair.touching = true;
     let h = &mut pair.history;
     let (mut torque_a, mut torque_b) = (DVec3::ZERO, DVec3::ZERO);
     let (wa, wb) = (spins.omega[ia], spins.omega[ib]);
     let (pa, pb) = (spins.predicted[ia], spins.predicted[ib]);
+    // With the half-step damping velocity the dashpots see the velocities the displacements
+    // grow with: one evaluation serves both.
+    let predicted = spins.prediction != 0.0;
     if mu.sliding > 0.0 {
         let grown = contact_slip(spins.velocity[ia], spins.velocity[ib], wa, wb, arm_a, arm_b, n);
-        let rate = contact_slip(a.predicted_velocity(), b.predicted_velocity(), pa, pb, arm_a, arm_b, n);
+        let rate = if predicted {
+            contact_slip(a.predicted_velocity(), b.predicted_velocity(), pa, pb, arm_a, arm_b, n)
+        } else {
+            grown
+        };
         let out = res.sliding.force(project(h.tangential, n) + grown * dt_growth, rate, repulsive);
         h.tangential = out.displacement;
         force += out.force;
@@ -103,8 +117,8 @@ fn pair_load(
     }
     if mu.rolling > 0.0 {
         let grown = rolling_velocity(wa, wb, r_eff, n);
-        let out =
-            res.rolling.force(project(h.rolling, n) + grown * dt_growth, rolling_velocity(pa, pb, r_eff, n), repulsive);
+        let rate = if predicted { rolling_velocity(pa, pb, r_eff, n) } else { grown };
+        let out = res.rolling.force(project(h.rolling, n) + grown * dt_growth, rate, repulsive);
         h.rolling = out.displacement;
         let t = -r_eff * n.cross(out.force);
         torque_a += t;
@@ -137,7 +151,7 @@ pub fn add_pair_loads(
     let State { kinematics, velocity, force, rotation, .. } = state;
     let rotation = rotation.as_mut().expect("a scene with tangential mechanics has spins");
     let Rotation { omega, predicted, torque, .. } = rotation;
-    let spins = Spins { velocity, omega, predicted };
+    let spins = Spins { velocity, omega, predicted, prediction: model.damping_velocity.prediction() };
     let pairs = &mut history.pairs;
     assert_eq!(pairs.len(), list.len());
     let kin: &[Kinematics] = kinematics;
@@ -186,7 +200,7 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
     let (dt, prediction) = (model.dt, model.damping_velocity.prediction());
     let State { kinematics, velocity, force, wall_stiffness, wall_damping, rotation, .. } = state;
     let r = rotation.as_mut().expect("a scene with tangential mechanics has spins");
-    let Rotation { omega, predicted, torque, inv_inertia, drag, walls } = r;
+    let Rotation { omega, predicted, torque, inv_inertia, drag, walls, touching_walls } = r;
     let (kin, vel, wk, wg): (&[Kinematics], &[DVec3], &[f64], &[f64]) =
         (kinematics, velocity, wall_stiffness, wall_damping);
     let (inv_inertia, drag): (&[f64], &[f64]) = (inv_inertia, drag);
@@ -196,8 +210,9 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
         .zip(torque.par_chunks_mut(CHUNK))
         .zip(walls.par_chunks_mut(CHUNK))
         .zip(force.par_chunks_mut(CHUNK))
+        .zip(touching_walls.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(c, ((((omega, predicted), torque), walls), force))| {
+        .for_each(|(c, (((((omega, predicted), torque), walls), force), touching))| {
             for j in 0..omega.len() {
                 let i = c * CHUNK + j;
                 let half_kick = if kick { torque[j] * (0.5 * dt * inv_inertia[i]) } else { DVec3::ZERO };
@@ -216,8 +231,10 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
                         contact.all(law, domain, x, vel[i], kin[i].predicted_velocity(), omega[j], wp, &mut walls[j]);
                     force[j] += f.extend(0.0);
                     t += tw;
-                } else {
+                    touching[j] = true;
+                } else if touching[j] {
                     walls[j] = [History::default(); WALLS];
+                    touching[j] = false;
                 }
                 torque[j] = t;
             }

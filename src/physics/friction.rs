@@ -118,17 +118,23 @@ impl Slider {
     /// The force at displacement `xi` [m] and rate `w` [m/s], under a repulsive normal force
     /// `normal` [N] (F_c of the module's header): F = -k xi - gamma w, scaled onto mu F_c
     /// where it exceeds it, with the displacement reset to match.
+    ///
+    /// Without branches: whether a contact sticks or slides follows no pattern from one pair to
+    /// the next, and a mispredicted branch here cost more than the arithmetic of both outcomes.
+    /// Sliding scales the force by s = mu F_c / |F| < 1, and the displacement that gives it is
+    /// s xi + (s - 1) (gamma / k) w; sticking is s = 1, which leaves xi as it is, bit for bit.
+    /// The stiffness must be positive (the scene refuses a slider without a spring).
     #[inline(always)]
     pub fn force(&self, xi: DVec3, w: DVec3, normal: f64) -> SliderForce {
         let trial = -self.stiffness * xi - self.damping * w;
         let limit = self.coefficient * normal.abs();
-        let magnitude = trial.length();
-        if magnitude <= limit {
-            return SliderForce { force: trial, displacement: xi, sliding: false };
-        }
-        let force = if magnitude > 0.0 { trial * (limit / magnitude) } else { DVec3::ZERO };
-        let displacement = if self.stiffness > 0.0 { -(force + self.damping * w) / self.stiffness } else { xi };
-        SliderForce { force, displacement, sliding: true }
+        let squared = trial.length_squared();
+        let sliding = squared > limit * limit;
+        // When it slides |F| > mu F_c >= 0, so the root is positive.
+        let scale = if sliding { limit / squared.sqrt() } else { 1.0 };
+        let force = trial * scale;
+        let displacement = xi * scale + w * ((scale - 1.0) * (self.damping / self.stiffness));
+        SliderForce { force, displacement, sliding }
     }
 
     /// Elastic energy k |xi|^2 / 2 [J] stored at displacement `xi` [m].
@@ -174,13 +180,11 @@ impl Twister {
 /// contact turned since the displacement was stored; LAMMPS `pair_granular.cpp`).
 #[inline(always)]
 pub fn project(xi: DVec3, n: DVec3) -> DVec3 {
-    let along = xi.dot(n);
-    if along == 0.0 {
-        return xi;
-    }
-    let flat = xi - along * n;
+    let flat = xi - xi.dot(n) * n;
     let (before, after) = (xi.length_squared(), flat.length_squared());
-    if after > 0.0 { flat * (before / after).sqrt() } else { DVec3::ZERO }
+    // A select, not a branch (as in `Slider::force`); a zero displacement stays zero.
+    let scale = if after > 0.0 { (before / after).sqrt() } else { 0.0 };
+    flat * scale
 }
 
 /// The relative tangential velocity at the contact point of spheres `a` and `b` [m/s]: centre
