@@ -287,7 +287,10 @@ impl WallContact {
         for (j, &(distance, n)) in walls.iter().enumerate() {
             let overlap = self.radius - distance;
             if overlap <= 0.0 || (j > 0 && domain.periodic_sides) {
-                histories[j] = History::default();
+                // Most of a wall particle's five walls are far: no store where nothing is held.
+                if !histories[j].is_zero() {
+                    histories[j] = History::default();
+                }
                 continue;
             }
             let (f, t) = self.one(law, n, overlap, v, vp, w, wp, &mut histories[j]);
