@@ -33,8 +33,10 @@ const MAX_CUTOFF: f64 = 5e-6;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("{file}: contact.stiffness_n_per_m: {source}")]
-    Stiffness { file: String, source: NoStiffness },
+    // `reason`, not `source`: as an error source its sentence would be printed twice, once
+    // here and once more by the error chain.
+    #[error("{file}: contact.stiffness_n_per_m: {reason}")]
+    Stiffness { file: String, reason: NoStiffness },
     #[error(
         "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s (t_c = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
     )]
@@ -285,7 +287,7 @@ impl Model {
                     for &rj in &samples(mj) {
                         let c = model
                             .contact(mi, mj, ri, rj)
-                            .map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
+                            .map_err(|reason| ModelError::Stiffness { file: file.clone(), reason })?;
                         let pair_name = format!(
                             "{}-{} pair of radii {:.3} um and {:.3} um",
                             model.materials[mi].name,
@@ -334,7 +336,7 @@ impl Model {
             }
             for &r in &samples(mi) {
                 let wall =
-                    model.wall_contact(mi, r).map_err(|source| ModelError::Stiffness { file: file.clone(), source })?;
+                    model.wall_contact(mi, r).map_err(|reason| ModelError::Stiffness { file: file.clone(), reason })?;
                 let mass = model.inertial_mass(mi, r);
                 let tc = wall.collision_time(mass);
                 let name = || format!("{} particle of radius {:.3} um on a wall", model.materials[mi].name, r * 1e6);

@@ -136,7 +136,47 @@ fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
         &ADHESIVE_BED.replace("[box]", "[start]\ncsv = \"start.csv\"\n[box]"),
         Some("x_m,y_m,z_m,radius_m,material\n1e-6,1e-6,1e-6,-2e-6,1\n"),
     );
-    assert!(err.contains("line 2: radius_m must be > 0"), "{err}");
+    assert!(err.contains("line 2: column 4 (radius_m) is -0.000002: a radius must be > 0"), "{err}");
+}
+
+/// A start CSV's bad rows are refused at the door, each said as what it is, with the file, the
+/// row and the column: non-finite values (which the run would blame on its time step), centres
+/// outside the box, coincident centres, a centre inside another sphere, a sphere deep in a
+/// wall. A particle starting shallowly overlapping another or resting on the floor is fine.
+#[test]
+fn a_start_csv_is_checked_at_the_door_row_and_column_named() {
+    let with_start = ADHESIVE_BED.replace("[box]", "[start]\ncsv = \"start.csv\"\n[box]");
+    const PLAIN: &str = "x_m,y_m,z_m,radius_m,material\n";
+    const MOVING: &str = "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n";
+    let cases = [
+        (
+            format!("{MOVING}1e-5,1e-5,1e-5,2e-6,1,NaN,0,0\n"),
+            "line 2: column 6 (vx_m_per_s) is NaN: every value must be finite",
+        ),
+        (format!("{MOVING}1e-5,1e-5,1e-5,2e-6,1,0,inf,0\n"), "line 2: column 7 (vy_m_per_s) is inf"),
+        (format!("{PLAIN}1e-5,1e-5,1e-5,2e-6,1\n1e-5,nan,1e-5,2e-6,1\n"), "line 3: column 2 (y_m) is NaN"),
+        (format!("{PLAIN}1e-5,1e-5,1e-5,2e-6,1\n1e-5,1e-5,1e-5,2e-6,1\n"), "lines 2 and 3: their centres coincide"),
+        (
+            format!("{PLAIN}1e-5,1e-5,1e-5,2e-6,1\n1.1e-5,1e-5,1e-5,2e-6,1\n"),
+            "lines 2 and 3: they overlap by 1.500 of the smaller radius",
+        ),
+        (
+            format!("{PLAIN}1e-5,1e-5,0.4e-6,2e-6,1\n"),
+            "line 2: column 3 (z_m): the sphere overlaps the floor by 0.800 of its radius",
+        ),
+        (format!("{PLAIN}2.95e-5,1e-5,1e-5,2e-6,1\n"), "the sphere overlaps the wall at x = L by 0.750"),
+        (
+            format!("{PLAIN}1e-5,3.5e-5,1e-5,2e-6,1\n"),
+            "line 2: column 2 (y_m) = 3.5e-5 m: the centre lies outside the box",
+        ),
+        (format!("{PLAIN}1e-5,1e-5,1e-5,2e-6,basalt\n"), "line 2: unknown material 'basalt'"),
+    ];
+    for (csv_text, expected) in &cases {
+        let err = scene_error(&with_start, Some(csv_text));
+        assert!(err.contains("start.csv") && err.contains(expected), "expected '{expected}' in: {err}");
+    }
+    let fine = format!("{PLAIN}1e-5,1e-5,1.999e-6,2e-6,1\n1.36e-5,1e-5,1.999e-6,2e-6,1\n");
+    assert_eq!(scene_error(&with_start, Some(&fine)), "accepted");
 }
 
 #[test]
@@ -428,4 +468,25 @@ fn a_close_packed_cluster_flips_above_its_bound_and_the_half_step_holds_it() {
     assert!(flipped > 1e-2, "1.3 x the bound, predicted: {flipped} m/s");
     assert!(held < 1e-9, "1.3 x the bound, half step: {held} m/s");
     assert!(half_step_flipped > 1e-2, "2.4 x the bound, half step: {half_step_flipped} m/s");
+}
+
+/// A scene whose Hamaker constant vanishes (a material matching the fluid) has no Eq 26
+/// stiffness: the run refuses it naming the key, and says why once, not twice.
+#[test]
+fn the_missing_stiffness_error_says_its_reason_once() {
+    let matching = common::FLUID_AND_MATERIALS.replacen("permittivity = 3.80", "permittivity = 60.35", 1).replacen(
+        "refractive_index = 1.68",
+        "refractive_index = 1.34",
+        1,
+    );
+    let dir = common::temp_dir("no-stiffness");
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, format!("{ADHESIVE_BED}\n{matching}")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .args(["run", path.to_str().unwrap(), "--steps", "1", "--quiet"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("contact.stiffness_n_per_m"), "{err}");
+    assert_eq!(err.matches("Eq 26 gives no stiffness").count(), 1, "{err}");
 }

@@ -238,7 +238,7 @@ impl Validator<'_> {
             box_size[a] = self.positive(&format!("box.size_um[{a}]"), spec.domain.size_um[a])? * UM;
         }
         let population = match &spec.start {
-            Some(start) => Population::Placed(self.csv(start, &materials, box_size)?),
+            Some(start) => Population::Placed(self.csv(start, &materials, box_size, &spec)?),
             None => {
                 if spec.particles.is_empty() {
                     return Err(self.err("particles", "give [[particles]] sets or start.csv"));
@@ -412,6 +412,7 @@ impl Validator<'_> {
         start: &schema::StartSpec,
         materials: &[Material],
         box_size: [f64; 3],
+        spec: &SceneFile,
     ) -> Result<Vec<PlacedParticle>, SceneError> {
         let file = self.path.parent().unwrap_or(Path::new(".")).join(&start.csv);
         let text = std::fs::read_to_string(&file)
@@ -433,32 +434,146 @@ impl Validator<'_> {
                 ));
             }
         };
+        let names: Vec<&str> = MOVING.split(',').collect();
+        let periodic = spec.domain.periodic_sides;
+        // A sphere overlapping a wall deeper than the watchdog allows is thrown off it at the
+        // first steps (0.8 R into the floor left it at 0.4 m/s): an error of the start file,
+        // said as such. Two particles may start overlapping (they are pushed apart, with a
+        // warning: configs/hard/inserted-overlap.toml), but not with the centre of one inside
+        // the other, where the contact's direction is lost.
+        let deepest = spec.watchdog.max_overlap_over_rmin;
         let mut out = Vec::new();
+        let mut lines_of = Vec::new();
         for (n, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let bad = |what: &str| self.err("start.csv", format!("{} line {}: {what}", file.display(), n + 2));
             let cols: Vec<&str> = line.split(',').map(str::trim).collect();
             if cols.len() != columns {
                 return Err(bad(&format!("expected {columns} columns")));
             }
-            let num = |i: usize| cols[i].parse::<f64>().map_err(|_| bad(&format!("column {} is not a number", i + 1)));
+            let num = |i: usize| match cols[i].parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                Ok(x) => Err(bad(&format!("column {} ({}) is {x}: every value must be finite", i + 1, names[i]))),
+                Err(_) => Err(bad(&format!("column {} ({}) is not a number: '{}'", i + 1, names[i], cols[i]))),
+            };
             let position = [num(0)?, num(1)?, num(2)?];
             let radius = num(3)?;
-            if !(radius > 0.0 && radius.is_finite()) {
-                return Err(bad("radius_m must be > 0"));
+            if radius <= 0.0 {
+                return Err(bad(&format!("column 4 (radius_m) is {radius}: a radius must be > 0")));
             }
-            if (0..3).any(|a| !(position[a] >= 0.0 && position[a] <= box_size[a])) {
-                return Err(bad("the centre lies outside the box"));
+            for a in 0..3 {
+                if !(position[a] >= 0.0 && position[a] <= box_size[a]) {
+                    return Err(bad(&format!(
+                        "column {} ({}) = {:e} m: the centre lies outside the box (0 to {:e} m)",
+                        a + 1,
+                        names[a],
+                        position[a],
+                        box_size[a]
+                    )));
+                }
+            }
+            let walls = [("the floor", position[2], 3)].into_iter().chain(
+                (!periodic)
+                    .then_some([
+                        ("the wall at x = 0", position[0], 1),
+                        ("the wall at x = L", box_size[0] - position[0], 1),
+                        ("the wall at y = 0", position[1], 2),
+                        ("the wall at y = L", box_size[1] - position[1], 2),
+                    ])
+                    .into_iter()
+                    .flatten(),
+            );
+            for (wall, distance, column) in walls {
+                if radius - distance > deepest * radius {
+                    return Err(bad(&format!(
+                        "column {column} ({}): the sphere overlaps {wall} by {:.3} of its radius, more than \
+                         watchdog.max_overlap_over_rmin = {deepest}: place it at least its radius from the wall",
+                        names[column - 1],
+                        (radius - distance) / radius
+                    )));
+                }
             }
             let material =
                 find_material(materials, cols[4]).ok_or_else(|| bad(&format!("unknown material '{}'", cols[4])))?;
             let velocity = if columns == 8 { [num(5)?, num(6)?, num(7)?] } else { [0.0; 3] };
             out.push(PlacedParticle { position, radius, material, velocity });
+            lines_of.push(n + 2);
         }
         if out.is_empty() {
             return Err(self.err("start.csv", format!("{} holds no particles", file.display())));
         }
+        if let Some((i, j, overlap)) = deepest_pair_overlap(&out, 1.0, periodic, box_size) {
+            let (a, b) = (&out[i], &out[j]);
+            let what = if overlap.is_infinite() {
+                "their centres coincide".to_string()
+            } else {
+                format!("they overlap by {overlap:.3} of the smaller radius: its centre lies inside the other sphere")
+            };
+            return Err(self.err(
+                "start.csv",
+                format!(
+                    "{} lines {} and {}: {what} (centres {:?} m and {:?} m, radii {:e} m and {:e} m)",
+                    file.display(),
+                    lines_of[i],
+                    lines_of[j],
+                    a.position,
+                    b.position,
+                    a.radius,
+                    b.radius
+                ),
+            ));
+        }
         Ok(out)
     }
+}
+
+/// The first pair of `particles` (by the order of a sweep along x) whose overlap exceeds
+/// `limit` times the smaller radius, with that overlap over the smaller radius (infinite for
+/// coincident centres); periodic sides by the minimum image. The sweep compares each particle
+/// only with those not farther along x than the largest diameter.
+fn deepest_pair_overlap(
+    particles: &[PlacedParticle],
+    limit: f64,
+    periodic: bool,
+    box_size: [f64; 3],
+) -> Option<(usize, usize, f64)> {
+    let r_max = particles.iter().map(|p| p.radius).fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..particles.len()).collect();
+    order.sort_by(|&a, &b| particles[a].position[0].total_cmp(&particles[b].position[0]));
+    let image = |d: f64, size: f64| if periodic { d - size * (d / size).round() } else { d };
+    let check = |i: usize, j: usize| {
+        let (a, b) = (&particles[i], &particles[j]);
+        let d = [
+            image(b.position[0] - a.position[0], box_size[0]),
+            image(b.position[1] - a.position[1], box_size[1]),
+            b.position[2] - a.position[2],
+        ];
+        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let r_min = a.radius.min(b.radius);
+        let overlap = if r == 0.0 { f64::INFINITY } else { (a.radius + b.radius - r) / r_min };
+        (overlap > limit).then_some((i.min(j), i.max(j), overlap))
+    };
+    for (s, &i) in order.iter().enumerate() {
+        let x = particles[i].position[0];
+        for &j in &order[s + 1..] {
+            if particles[j].position[0] - x >= particles[i].radius + r_max {
+                break;
+            }
+            if let Some(found) = check(i, j) {
+                return Some(found);
+            }
+        }
+        // Across the periodic sides along x: the particles within reach of the other end.
+        if periodic && x < 2.0 * r_max {
+            for &j in order.iter().rev().take_while(|&&j| particles[j].position[0] > box_size[0] - 2.0 * r_max) {
+                if j != i {
+                    if let Some(found) = check(i, j) {
+                        return Some(found);
+                    }
+                }
+            }
+        }
+    }
+    None
 }
 
 fn read_source(path: &Path) -> Result<String, SceneError> {
