@@ -191,7 +191,7 @@ fn cemdem(args: &[&str]) -> std::process::Output {
 }
 
 fn last_frame(path: &std::path::Path) -> cemdem::frame::Frame {
-    let (_, frame) = cemdem::record::reader::frame_at(path, None).unwrap_or_else(|e| panic!("{e}"));
+    let (_, frame, _) = cemdem::record::reader::frame_at(path, None).unwrap_or_else(|e| panic!("{e}"));
     frame.expect("a frame")
 }
 

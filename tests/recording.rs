@@ -287,8 +287,10 @@ fn replay_of_a_fresh_recording_gives_the_live_summary() {
     }
 }
 
+/// A recording cut short (a killed run, a full disk) is read up to its last complete frame:
+/// `replay`, `info` and `run --resume` say what was lost and carry on with what is there.
 #[test]
-fn a_truncated_recording_gives_a_clear_error_and_what_was_read() {
+fn a_truncated_recording_is_read_to_its_last_complete_frame_and_says_what_was_lost() {
     let path = common::write_scene("truncated", SCENE, None);
     let out = path.with_file_name("run.mcap");
     ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "3000", "--quiet"]));
@@ -296,9 +298,25 @@ fn a_truncated_recording_gives_a_clear_error_and_what_was_read() {
     let cut: PathBuf = path.with_file_name("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
     let r = cemdem(&["replay", cut.to_str().unwrap()]);
-    assert!(!r.status.success());
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(err.contains("cut.mcap") && err.contains("complete frames before it"), "{err}");
+    let (stdout, err) = (ok(&r), String::from_utf8_lossy(&r.stderr).into_owned());
+    assert!(err.contains("cut.mcap") && err.contains("ends early") && err.contains("is lost"), "{err}");
+    assert!(stdout.contains("mean coordination") && stdout.contains("phi ="), "{stdout}");
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&cemdem(&["info", cut.to_str().unwrap(), "--json"]))).unwrap();
+    assert!(info["frames"].as_u64().unwrap() >= 1 && info["lost"].is_string(), "{info}");
+    let resumed = path.with_file_name("resumed.mcap");
+    let r = cemdem(&[
+        "run",
+        "--resume",
+        cut.to_str().unwrap(),
+        "--out",
+        resumed.to_str().unwrap(),
+        "--steps",
+        "10",
+        "--quiet",
+    ]);
+    ok(&r);
+    assert!(String::from_utf8_lossy(&r.stderr).contains("resuming from the last complete frame"));
     let garbage = path.with_file_name("garbage.mcap");
     std::fs::write(&garbage, b"not an mcap file at all").unwrap();
     let r = cemdem(&["info", garbage.to_str().unwrap()]);
@@ -544,4 +562,75 @@ fn a_run_whose_reader_went_away_ends_cleanly_with_its_recording() {
     assert!(done.status.success() && !stderr.contains("panicked"), "{:?}: {stderr}", done.status);
     assert!(!frames(&out).is_empty(), "the recording holds frames");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `kill -9` of a run: every frame recorded more than about a second before the kill is in
+/// its file (chunks are closed and synced to the disk within half a second), and the file
+/// reads, replays and resumes.
+#[test]
+fn a_run_killed_by_sigkill_keeps_its_frames_up_to_about_a_second_before() {
+    let quick = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml");
+    let dir = common::temp_dir("sigkill");
+    let out = dir.join("killed.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .args(["run", quick, "--out", out.to_str().unwrap(), "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(4));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let info: serde_json::Value =
+        serde_json::from_str(&ok(&cemdem(&["info", out.to_str().unwrap(), "--json"]))).unwrap();
+    let frames = info["frames"].as_u64().unwrap();
+    // The quick scene records a frame every 0.01 s of simulated time, a few per second of wall
+    // time here; before frames were closed one by one, a run this short kept none.
+    assert!(frames >= 2, "{frames} frames after 4 s: {info}");
+    assert!(info["lost"].is_string() && info["end"].as_str().unwrap().contains("killed"), "{info}");
+    ok(&cemdem(&["replay", out.to_str().unwrap()]));
+}
+
+/// The reader never panics on a damaged recording: cut at every offset, or with one bit
+/// flipped at every offset, it returns the frames before the damage or an error.
+#[test]
+fn the_reader_survives_truncation_and_bit_flips_at_every_offset() {
+    let body = SCENE.replace("count = 50", "count = 6").replace("count = 5", "count = 1");
+    let path = common::write_scene("fuzz-reader", &body, None);
+    let out = path.with_file_name("small.mcap");
+    ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "400", "--quiet"]));
+    let bytes = std::fs::read(&out).unwrap();
+    let whole = frames(&out).len();
+    assert!(whole >= 2, "{whole} frames");
+    let damaged = path.with_file_name("damaged.mcap");
+    let read = |data: &[u8]| {
+        std::fs::write(&damaged, data).unwrap();
+        let outcome = std::panic::catch_unwind(|| {
+            reader::read_salvaging(&damaged, |_, _| ControlFlow::Continue(())).map(|(rec, _)| rec.frames)
+        });
+        outcome.unwrap_or_else(|_| panic!("the reader panicked on {} bytes", data.len()))
+    };
+    let (mut salvaged, mut refused) = (0, 0);
+    for cut in 0..bytes.len() {
+        match read(&bytes[..cut]) {
+            Ok(n) => {
+                assert!(n as usize <= whole);
+                salvaged += 1;
+            }
+            Err(_) => refused += 1,
+        }
+    }
+    for at in 0..bytes.len() {
+        let mut flipped = bytes.clone();
+        flipped[at] ^= 1 << (at % 8);
+        match read(&flipped) {
+            Ok(n) => assert!(n as usize <= whole),
+            Err(_) => refused += 1,
+        }
+    }
+    eprintln!(
+        "{} bytes: {salvaged} truncations read up to their last frame, {refused} damaged files refused",
+        bytes.len()
+    );
+    assert!(salvaged > bytes.len() / 2, "most cuts keep the particle table and what follows");
 }

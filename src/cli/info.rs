@@ -16,7 +16,10 @@ pub struct Args {
 }
 
 pub fn main(args: Args) -> Result<ExitCode> {
-    let rec = reader::read(&args.recording, |_, _| ControlFlow::Continue(()))?;
+    let (rec, lost) = reader::read_salvaging(&args.recording, |_, _| ControlFlow::Continue(()))?;
+    if let Some(lost) = &lost {
+        eprintln!("warning: {lost}");
+    }
     let meta = |k: &str| rec.metadata.get(k).cloned().unwrap_or_else(|| "?".into());
     let end =
         rec.end().map(|e| format!("{}: {}", e.2, e.3)).unwrap_or_else(|| "no end event (the run was killed)".into());
@@ -35,6 +38,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "sim_time_span_s": rec.time_span.map(|(a, b)| vec![a, b]),
             "channels": rec.channels.iter().map(|(t, (n, b))| json!({"topic": t, "messages": n, "bytes": b})).collect::<Vec<_>>(),
             "end": end,
+            "lost": lost,
             "events": rec.events.iter().map(|e| json!({"step": e.0, "time_s": e.1, "kind": e.2, "message": e.3})).collect::<Vec<_>>(),
             "metadata": rec.metadata,
         });

@@ -98,7 +98,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let mut reports: Vec<(PathBuf, Report)> = Vec::new();
     for path in &args.recordings {
         let mut chosen = None;
-        let rec = reader::read(path, |rec, frame| {
+        let (rec, lost) = reader::read_salvaging(path, |rec, frame| {
             let index = rec.frames - 1;
             let take = match pick {
                 Pick::Last => true,
@@ -113,6 +113,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 _ => ControlFlow::Continue(()),
             }
         })?;
+        warn_lost(lost);
         let Some((index, frame)) = chosen else {
             bail!("{}: no frame matches (it holds {} frames)", path.display(), rec.frames);
         };
@@ -227,7 +228,7 @@ fn series(args: &Args, opts: &Options, every: u64) -> Result<ExitCode> {
     for path in &args.recordings {
         let mut reports = Vec::new();
         let mut batch = Vec::new();
-        let rec = reader::read(path, |rec, frame| {
+        let (rec, lost) = reader::read_salvaging(path, |rec, frame| {
             let index = rec.frames - 1;
             if index % every == 0 {
                 batch.push((index, frame));
@@ -237,6 +238,7 @@ fn series(args: &Args, opts: &Options, every: u64) -> Result<ExitCode> {
             }
             ControlFlow::Continue(())
         })?;
+        warn_lost(lost);
         analyse_batch(&mut batch, &rec, opts, &mut reports);
         all.push((path.clone(), reports));
     }
@@ -305,13 +307,20 @@ fn series(args: &Args, opts: &Options, every: u64) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Says on standard error what a recording that ends early lost; its frames are analysed.
+fn warn_lost(lost: Option<String>) {
+    if let Some(lost) = lost {
+        eprintln!("warning: {lost}");
+    }
+}
+
 /// Re-logs recordings to Rerun exactly as a live run logs them, with the analysis of each frame.
 fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
     let rec_stream = rerun_stream::open(sink)?;
     for path in &args.recordings {
         let mut logged = false;
         let mut failure = None;
-        reader::read(path, |rec, frame| {
+        let (_, lost) = reader::read_salvaging(path, |rec, frame| {
             if !logged {
                 if let Err(e) = rerun_stream::log_static(&rec_stream, &rec.particles, &rec.material_names, rec.box_size)
                 {
@@ -335,6 +344,7 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
             }
             ControlFlow::Continue(())
         })?;
+        warn_lost(lost);
         if let Some(e) = failure {
             return Err(e);
         }

@@ -232,7 +232,10 @@ fn default_recording_path(scene: &str) -> PathBuf {
 
 /// The scene, particles and last frame of a recording, the scene read from its attachment.
 fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)> {
-    let (recording, frame) = reader::frame_at(rec, None)?;
+    let (recording, frame, lost) = reader::frame_at(rec, None)?;
+    if let Some(lost) = lost {
+        eprintln!("warning: {lost}; resuming from the last complete frame");
+    }
     let frame = frame.with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
     let (name, _) = recording.scene().with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
     // The scene and its start files are re-created beside each other, so relative paths resolve.

@@ -5,7 +5,7 @@ use super::schema::{self, Contacts, Event, ParticleTable, Stats};
 use super::{FrameStats, Observer, RunEvent, RunHeader, point_cloud};
 use crate::frame::{Frame, Particles};
 use anyhow::{Context, Result, anyhow};
-use crossbeam_channel::{Receiver, Sender, bounded};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
 use prost::Message;
@@ -15,6 +15,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 pub const TOPIC_PARTICLES: &str = "/particles";
 pub const TOPIC_PARTICLE_TABLE: &str = "/particle_table";
@@ -51,13 +52,14 @@ pub fn create_new(path: &Path) -> Result<File> {
 impl McapRecorder {
     pub fn create(path: &Path, header: &RunHeader) -> Result<McapRecorder> {
         let file = create_new(path)?;
+        let sync = file.try_clone().with_context(|| format!("cannot open {} twice", path.display()))?;
         let writer = WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(4 << 20))
             .compression_threads(1)
             .library(format!("cemdem {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))?;
-        let mut out = Output::new(writer, header)?;
+        let mut out = Output::new(writer, sync, header)?;
         let (tx, rx) = bounded::<Msg>(4);
         let handle = std::thread::Builder::new().name("mcap-writer".into()).spawn(move || out.drain(rx))?;
         Ok(McapRecorder { path: path.into(), tx: Some(tx), handle: Some(handle) })
@@ -102,15 +104,20 @@ impl Drop for McapRecorder {
     }
 }
 
+/// How long a recorded message may wait in memory before it is on the disk.
+const DURABLE_WITHIN: Duration = Duration::from_millis(500);
+
 struct Output {
     writer: Writer<BufWriter<File>>,
+    /// The recording's file, to sync what the writer flushed to it.
+    file: File,
     particles: Particles,
     channels: BTreeMap<&'static str, u16>,
     sequence: u32,
 }
 
 impl Output {
-    fn new(mut writer: Writer<BufWriter<File>>, header: &RunHeader) -> Result<Output> {
+    fn new(mut writer: Writer<BufWriter<File>>, file: File, header: &RunHeader) -> Result<Output> {
         let cloud_schema = <foxglove::messages::PointCloud as foxglove::Encode>::get_schema()
             .expect("foxglove.PointCloud has a schema");
         let schemas: [(&str, &str, Vec<u8>); 5] = [
@@ -142,7 +149,7 @@ impl Output {
             })?;
         }
         writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata: header.metadata.clone() })?;
-        let mut out = Output { writer, particles: header.particles.clone(), channels, sequence: 0 };
+        let mut out = Output { writer, file, particles: header.particles.clone(), channels, sequence: 0 };
         let table = ParticleTable {
             radius_m: header.particles.radius.clone(),
             material: header.particles.material.iter().map(|&m| m as u32).collect(),
@@ -151,6 +158,7 @@ impl Output {
             box_size_m: header.box_size.to_vec(),
         };
         out.write(TOPIC_PARTICLE_TABLE, 0, &table.encode_to_vec())?;
+        out.writer.flush()?;
         Ok(out)
     }
 
@@ -167,10 +175,33 @@ impl Output {
     }
 
     fn drain(&mut self, rx: Receiver<Msg>) -> Result<()> {
-        let result = rx.iter().try_for_each(|msg| self.record(msg));
+        let result = self.record_all(rx);
         // Finish the file whatever happened, so that it stays readable up to here.
         let finished = self.writer.finish().map(|_| ()).map_err(anyhow::Error::from);
         result.and(finished)
+    }
+
+    /// Records every message, each frame and event in chunks of its own handed to the
+    /// operating system at once (a run killed by SIGKILL keeps every complete frame), and the
+    /// file synced to the disk at most [`DURABLE_WITHIN`] after a message was recorded (a power
+    /// loss keeps every frame older than that); `reader::read_salvaging` reads them.
+    fn record_all(&mut self, rx: Receiver<Msg>) -> Result<()> {
+        let mut unsynced: Option<Instant> = None;
+        loop {
+            let wait = unsynced.map_or(Duration::from_secs(3600), |t| DURABLE_WITHIN.saturating_sub(t.elapsed()));
+            match rx.recv_timeout(wait) {
+                Ok(msg) => {
+                    self.record(msg)?;
+                    unsynced.get_or_insert_with(Instant::now);
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            }
+            if unsynced.is_some_and(|t| t.elapsed() >= DURABLE_WITHIN) {
+                self.file.sync_data()?;
+                unsynced = None;
+            }
+        }
     }
 
     fn record(&mut self, msg: Msg) -> Result<()> {
@@ -191,13 +222,16 @@ impl Output {
                     level_z_max_m: stats.levels.iter().map(|l| l.z_max_m).collect(),
                     level_packing_density: stats.levels.iter().map(|l| l.packing_density).collect(),
                 };
-                self.write(TOPIC_STATS, t, &s.encode_to_vec())
+                self.write(TOPIC_STATS, t, &s.encode_to_vec())?;
             }
             Msg::Event(e) => {
                 let ev = Event { step: e.step, time_s: e.time, kind: e.kind.as_str().into(), message: e.message };
-                self.write(TOPIC_EVENTS, nanos(e.time), &ev.encode_to_vec())
+                self.write(TOPIC_EVENTS, nanos(e.time), &ev.encode_to_vec())?;
             }
         }
+        // The chunk closed: a reader of a file cut after this point has the whole message.
+        self.writer.flush()?;
+        Ok(())
     }
 }
 

@@ -9,7 +9,7 @@ use super::schema::{self, Contacts, Event, ParticleTable, Stats};
 use crate::frame::{Contact, Frame, Particles};
 use foxglove::messages::PointCloud;
 use mcap::records::Record;
-use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use prost::Message;
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -74,7 +74,14 @@ pub fn read(
         Ok(f) => f,
         Err(e) => return Err(fail(rec, format!("cannot open: {e}"))),
     };
-    let mut reader = LinearReader::new();
+    // A chunk is checked against its CRC before any of its messages is taken, so a damaged one
+    // gives an error, not garbage; and no record longer than the file could hold (a damaged
+    // length field) is buffered.
+    let file_len = file.metadata().map_or(0, |m| m.len() as usize);
+    let options = LinearReaderOptions::default()
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(file_len.saturating_mul(64).max(1 << 28));
+    let mut reader = LinearReader::new_with_options(options);
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut pending = Frame::default();
     let mut stopped = false;
@@ -163,6 +170,10 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
             let c = Contacts::decode(data).map_err(bad)?;
             pending.step = c.step;
             pending.time = c.time_s;
+            let lengths = [c.b.len(), c.gap_m.len(), c.normal_force_n.len(), c.adhesion_n.len()];
+            if lengths.iter().any(|&l| l != c.a.len()) {
+                return Err(format!("/contacts: fields of {lengths:?} values for {} contacts", c.a.len()));
+            }
             pending.contacts = (0..c.a.len())
                 .map(|k| Contact {
                     a: c.a[k],
@@ -173,6 +184,10 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
                 })
                 .collect();
             (pending.friction, pending.wall_histories) = schema::friction_of(&c)?;
+            let n = rec.particles.len() as u32;
+            if let Some(c) = pending.contacts.iter().find(|c| c.a >= n || c.b >= n || c.a == c.b) {
+                return Err(format!("a contact joins particles {} and {} of {n}", c.a, c.b));
+            }
         }
         TOPIC_STATS => {
             Stats::decode(data).map_err(bad)?;
@@ -186,10 +201,32 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
     Ok(())
 }
 
-/// The last frame of a recording (or the one at `index`), and the recording.
-pub fn frame_at(path: &Path, index: Option<u64>) -> Result<(Recording, Option<Frame>), ReadError> {
+/// [`read`], keeping what a truncated or damaged recording holds up to its last complete
+/// frame (a run killed by SIGKILL or a power loss leaves its file so): the recording, and where
+/// it was cut short a note of what was lost. Only a file without its particle table, which
+/// holds nothing to analyse, is an error.
+pub fn read_salvaging(
+    path: &Path,
+    on_frame: impl FnMut(&Recording, Frame) -> ControlFlow<()>,
+) -> Result<(Recording, Option<String>), ReadError> {
+    match read(path, on_frame) {
+        Ok(rec) => Ok((rec, None)),
+        Err(e) if !e.partial.particles.is_empty() => {
+            let note = format!(
+                "{}: the recording ends early ({}); read its {} complete frames, what follows them is lost",
+                e.path, e.reason, e.frames
+            );
+            Ok((*e.partial, Some(note)))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// The last frame of a recording (or the one at `index`), the recording, and what was lost if
+/// it ends early ([`read_salvaging`]).
+pub fn frame_at(path: &Path, index: Option<u64>) -> Result<(Recording, Option<Frame>, Option<String>), ReadError> {
     let mut found = None;
-    let rec = read(path, |rec, frame| {
+    let (rec, lost) = read_salvaging(path, |rec, frame| {
         let here = rec.frames - 1;
         let stop = index == Some(here);
         if index.is_none() || stop {
@@ -197,5 +234,5 @@ pub fn frame_at(path: &Path, index: Option<u64>) -> Result<(Recording, Option<Fr
         }
         if stop { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
     })?;
-    Ok((rec, found))
+    Ok((rec, found, lost))
 }
