@@ -565,7 +565,7 @@ fn a_run_whose_reader_went_away_ends_cleanly_with_its_recording() {
 }
 
 /// `kill -9` of a run: every frame recorded more than about a second before the kill is in
-/// its file (chunks are closed and synced to the disk within half a second), and the file
+/// its file (each frame's chunk is closed as it is written), and the file
 /// reads, replays and resumes.
 #[test]
 fn a_run_killed_by_sigkill_keeps_its_frames_up_to_about_a_second_before() {

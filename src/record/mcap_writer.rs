@@ -105,7 +105,7 @@ impl Drop for McapRecorder {
 }
 
 /// How long a recorded message may wait in memory before it is on the disk.
-const DURABLE_WITHIN: Duration = Duration::from_millis(500);
+const DURABLE_WITHIN: Duration = Duration::from_secs(1);
 
 struct Output {
     writer: Writer<BufWriter<File>>,
