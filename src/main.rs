@@ -23,6 +23,8 @@ enum Command {
     Info(cli::info::Args),
     /// Measure throughput, time per stage and memory on a scene.
     Bench(cli::bench::Args),
+    /// The dimensionless numbers of a scene's particles and which terms of the model matter.
+    Regime(cli::regime::Args),
 }
 
 /// Commands that only print end quietly when their reader goes away (`cemdem info f | head`),
@@ -37,7 +39,7 @@ fn exit_quietly_on_broken_pipe() {
 
 fn main() -> ExitCode {
     let command = Cli::parse().command;
-    if matches!(command, Command::Forces(_) | Command::Info(_)) {
+    if matches!(command, Command::Forces(_) | Command::Info(_) | Command::Regime(_)) {
         exit_quietly_on_broken_pipe();
     }
     let result = match command {
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
         Command::Replay(a) => cli::replay::main(a),
         Command::Info(a) => cli::info::main(a),
         Command::Bench(a) => cli::bench::main(a),
+        Command::Regime(a) => cli::regime::main(a),
     };
     match result {
         Ok(code) => code,

@@ -3,5 +3,6 @@
 
 pub mod packing;
 pub mod plot;
+pub mod regime;
 pub mod report;
 pub mod structure;

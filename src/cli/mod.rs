@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod forces;
 pub mod info;
+pub mod regime;
 pub mod replay;
 pub mod run;
 
