@@ -24,6 +24,86 @@ pub struct Level {
     pub by_material: Vec<f64>,
 }
 
+/// How a level's packing density counts the solid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Measure {
+    /// The exact volume of the union of the spheres inside the slab: each sphere's part in it,
+    /// less the part of every overlap lens in it ([`profile`]).
+    #[default]
+    Exact,
+    /// Each sphere's whole volume in the slab that holds its centre, overlaps counted twice: the
+    /// coarse-graining statistics of MercuryDPM with a bin (Heaviside) kernel along z, and what
+    /// a count of particles per height gives ([`centre_profile`]).
+    Centre,
+}
+
+/// The packing profile by `measure` ([`profile`] or [`centre_profile`]).
+#[allow(clippy::too_many_arguments)]
+pub fn profile_by(
+    measure: Measure,
+    frame: &Frame,
+    particles: &Particles,
+    materials: usize,
+    area: f64,
+    z_min: f64,
+    z_max: f64,
+    levels: usize,
+) -> Vec<Level> {
+    match measure {
+        Measure::Exact => profile(frame, particles, materials, area, z_min, z_max, levels),
+        Measure::Centre => centre_profile(frame, particles, materials, area, z_min, z_max, levels),
+    }
+}
+
+/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], footprint
+/// `area` [m^2], each sphere's whole volume 4/3 pi R^3 counted in the slab of its centre
+/// ([`Measure::Centre`]).
+pub fn centre_profile(
+    frame: &Frame,
+    particles: &Particles,
+    materials: usize,
+    area: f64,
+    z_min: f64,
+    z_max: f64,
+    levels: usize,
+) -> Vec<Level> {
+    let dz = (z_max - z_min) / levels as f64;
+    let mut out = empty_levels(materials, z_min, dz, levels);
+    for (i, p) in frame.position.iter().enumerate() {
+        let l = ((p[2] - z_min) / dz).floor();
+        if l >= 0.0 && (l as usize) < levels {
+            let lev = &mut out[l as usize];
+            lev.particles += 1;
+            lev.by_material[particles.material[i] as usize] += 4.0 / 3.0 * PI * particles.radius[i].powi(3);
+        }
+    }
+    normalise(&mut out, area * dz);
+    out
+}
+
+fn empty_levels(materials: usize, z_min: f64, dz: f64, levels: usize) -> Vec<Level> {
+    (0..levels)
+        .map(|l| Level {
+            z_min_m: z_min + l as f64 * dz,
+            z_max_m: z_min + (l + 1) as f64 * dz,
+            packing_density: 0.0,
+            particles: 0,
+            by_material: vec![0.0; materials],
+        })
+        .collect()
+}
+
+/// Solid volumes per level to fractions of the slab volume `slab` [m^3].
+fn normalise(levels: &mut [Level], slab: f64) {
+    for lev in levels {
+        for v in &mut lev.by_material {
+            *v /= slab;
+        }
+        lev.packing_density = lev.by_material.iter().sum();
+    }
+}
+
 /// Volume of the sphere of centre height `c`, radius `r` lying in the slab [z0, z1] [m^3].
 pub fn sphere_in_slab(c: f64, r: f64, z0: f64, z1: f64) -> f64 {
     let u0 = (z0 - c).clamp(-r, r);
@@ -193,15 +273,7 @@ pub fn profile(
     levels: usize,
 ) -> Vec<Level> {
     let dz = (z_max - z_min) / levels as f64;
-    let mut out: Vec<Level> = (0..levels)
-        .map(|l| Level {
-            z_min_m: z_min + l as f64 * dz,
-            z_max_m: z_min + (l + 1) as f64 * dz,
-            packing_density: 0.0,
-            particles: 0,
-            by_material: vec![0.0; materials],
-        })
-        .collect();
+    let mut out = empty_levels(materials, z_min, dz, levels);
     let level_of = |z: f64| ((z - z_min) / dz).floor();
     for (i, p) in frame.position.iter().enumerate() {
         let r = particles.radius[i];
@@ -222,13 +294,7 @@ pub fn profile(
     for c in frame.contacts.iter().filter(|c| c.gap < 0.0) {
         subtract_lens(c, frame, particles, &mut out);
     }
-    let slab = area * dz;
-    for lev in &mut out {
-        for v in &mut lev.by_material {
-            *v /= slab;
-        }
-        lev.packing_density = lev.by_material.iter().sum();
-    }
+    normalise(&mut out, area * dz);
     out
 }
 
@@ -310,6 +376,42 @@ mod tests {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
             }
         }
+    }
+
+    /// By centre, a simple cubic lattice is pi/6 in slabs of whole periods whose bounds fall
+    /// between the layers of centres; a slab holding no centre is empty, whatever crosses it.
+    #[test]
+    fn by_centre_the_simple_cubic_lattice_is_pi_over_six_and_a_sphere_counts_where_its_centre_is() {
+        let (a, n) = (1.0, 6);
+        let mut pos = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    pos.push([(i as f64 + 0.5) * a, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a]);
+                }
+            }
+        }
+        let (f, p) = lattice(pos, 0.5 * a);
+        for (z0, levels) in [(0.37, 1), (1.13, 2), (0.0, 4)] {
+            for l in centre_profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
+                assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
+            }
+        }
+        // One sphere of radius 1 centred at z = 1.5 in unit slabs over a unit footprint: all of
+        // its 4/3 pi in [1, 2], none in [0, 1] or [2, 3], where the exact measure puts its caps.
+        let (one, q) = lattice(vec![[0.0, 0.0, 1.5]], 1.0);
+        let centre: Vec<f64> =
+            centre_profile(&one, &q, 1, 1.0, 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+        assert_eq!(centre, vec![0.0, 4.0 / 3.0 * PI, 0.0]);
+        let exact: Vec<f64> = profile(&one, &q, 1, 1.0, 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+        let cap = PI * 0.5f64.powi(2) * (3.0 - 0.5) / 3.0;
+        assert_relative_eq!(exact[0], cap, max_relative = 1e-12);
+        assert_relative_eq!(exact[0] + exact[1] + exact[2], 4.0 / 3.0 * PI, max_relative = 1e-12);
+        // Two overlapping spheres count twice by centre, once exactly.
+        let (two, w) = lattice(vec![[0.0, 0.0, 1.5], [0.0, 0.0, 1.9]], 1.0);
+        let both = centre_profile(&two, &w, 1, 1.0, 0.0, 3.0, 3);
+        assert_relative_eq!(both[1].packing_density, 8.0 / 3.0 * PI, max_relative = 1e-12);
+        assert_eq!(both[1].particles, 2);
     }
 
     #[test]

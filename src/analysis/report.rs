@@ -1,7 +1,7 @@
 //! The analysis of one frame as one object: what `cemdem run` prints at its end and what
 //! `cemdem replay` prints for a recorded frame, from the same code.
 
-use super::packing::{Level, profile};
+use super::packing::{Level, Measure, profile_by};
 use super::structure::{Structure, analyse};
 use crate::frame::{Frame, Particles};
 use serde::Serialize;
@@ -32,6 +32,7 @@ pub struct Options {
     pub levels: usize,
     pub z_min: Option<f64>,
     pub z_max: Option<f64>,
+    pub measure: Measure,
 }
 
 pub fn report(
@@ -54,7 +55,11 @@ pub fn report(
         area_m2: area,
         kinetic_energy_j: frame.kinetic_energy(particles),
         max_speed_m_per_s: frame.max_speed(),
-        levels: if z1 > z0 { profile(frame, particles, materials, area, z0, z1, opts.levels) } else { Vec::new() },
+        levels: if z1 > z0 {
+            profile_by(opts.measure, frame, particles, materials, area, z0, z1, opts.levels)
+        } else {
+            Vec::new()
+        },
         mean_coordination: structure.mean_coordination,
         clusters: structure.clusters,
         structure,

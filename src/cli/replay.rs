@@ -1,6 +1,7 @@
 //! `cemdem replay`: packing and structure recomputed from recorded frames alone.
 
 use anyhow::{Context, Result, bail};
+use cemdem::analysis::packing::Measure;
 use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
@@ -31,6 +32,11 @@ pub struct Args {
     /// Upper end of the profile [um]; default the top of the highest particle.
     #[arg(long)]
     zmax: Option<f64>,
+    /// How a level's solid is counted: the exact volume of the spheres' union in it, or each
+    /// sphere's whole volume in the level of its centre (MercuryDPM's coarse-graining with a
+    /// bin kernel).
+    #[arg(long, value_enum, default_value_t = Measure::Exact)]
+    measure: Measure,
     /// One JSON object per recording (an array for several).
     #[arg(long)]
     json: bool,
@@ -81,7 +87,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
             Pick::Index(s.parse().map_err(|_| anyhow::anyhow!("--frame: expected a frame index or 'last', got '{s}'"))?)
         }
     };
-    let opts = Options { levels: args.levels, z_min: args.zmin.map(|z| z * 1e-6), z_max: args.zmax.map(|z| z * 1e-6) };
+    let opts = Options {
+        levels: args.levels,
+        z_min: args.zmin.map(|z| z * 1e-6),
+        z_max: args.zmax.map(|z| z * 1e-6),
+        measure: args.measure,
+    };
     let sink = match (&args.rrd, args.spawn, &args.connect) {
         (Some(p), false, None) => Some(Sink::Rrd(p.clone())),
         (None, true, None) => Some(Sink::Spawn),

@@ -154,7 +154,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         &particles,
         scene.materials.len(),
         scene.box_size,
-        &Options { levels: scene.spec.output.levels, z_min: None, z_max: None },
+        &Options { levels: scene.spec.output.levels, z_min: None, z_max: None, measure: Default::default() },
     );
     let pps = outcome.steps as f64 * particles.len() as f64 / wall_seconds.max(1e-12);
     let end = match &outcome.end {
