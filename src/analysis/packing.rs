@@ -358,9 +358,8 @@ mod tests {
         );
     }
 
-    #[test]
-    fn simple_cubic_lattice_is_pi_over_six_in_any_slab() {
-        let (a, n) = (1.0, 6);
+    /// n x n x n touching spheres of diameter `a` on a simple cubic lattice from the origin.
+    fn simple_cubic(a: f64, n: usize) -> (Frame, Particles) {
         let mut pos = Vec::new();
         for i in 0..n {
             for j in 0..n {
@@ -369,7 +368,13 @@ mod tests {
                 }
             }
         }
-        let (f, p) = lattice(pos, 0.5 * a);
+        lattice(pos, 0.5 * a)
+    }
+
+    #[test]
+    fn simple_cubic_lattice_is_pi_over_six_in_any_slab() {
+        let (a, n) = (1.0, 6);
+        let (f, p) = simple_cubic(a, n);
         // Slabs spanning whole lattice periods, at arbitrary offsets.
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.5, 4)] {
             for l in profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
@@ -383,15 +388,7 @@ mod tests {
     #[test]
     fn by_centre_the_simple_cubic_lattice_is_pi_over_six_and_a_sphere_counts_where_its_centre_is() {
         let (a, n) = (1.0, 6);
-        let mut pos = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                for k in 0..n {
-                    pos.push([(i as f64 + 0.5) * a, (j as f64 + 0.5) * a, (k as f64 + 0.5) * a]);
-                }
-            }
-        }
-        let (f, p) = lattice(pos, 0.5 * a);
+        let (f, p) = simple_cubic(a, n);
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.0, 4)] {
             for l in centre_profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
