@@ -8,7 +8,6 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
-use crate::engine::integrate::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
@@ -17,6 +16,7 @@ use crate::physics::friction::{
 };
 use crate::physics::material::{Fluid, Material};
 use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
+use crate::physics::stability::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use crate::scene::schema::DampingVelocity;
 use crate::scene::{CutoffRule, Scene};
 use std::f64::consts::PI;
@@ -57,10 +57,10 @@ pub enum ModelError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampedLimit {
     pub description: String,
-    /// Largest stable dt [s] (engine::integrate::max_stable_step).
+    /// Largest stable dt [s] (physics::stability::max_stable_step).
     pub step: f64,
     /// Largest stable dt of the highest mode of a close-packed cluster of such contacts [s]
-    /// (engine::integrate::cluster_stable_step).
+    /// (physics::stability::cluster_stable_step).
     pub cluster_step: f64,
     /// Natural frequency sqrt(k / m_eff) [1/s].
     pub omega0: f64,
@@ -72,7 +72,7 @@ pub struct DampedLimit {
 
 impl DampedLimit {
     /// The restitution the integrator gives this contact at `dt` [s], averaged over entrance
-    /// phases (engine::integrate::restitution_at_step), the damping seeing `velocity`.
+    /// phases (physics::stability::restitution_at_step), the damping seeing `velocity`.
     pub fn restitution_at(&self, dt: f64, velocity: DampingVelocity) -> f64 {
         mean_restitution_at_step(self.omega0 * dt, self.damping_ratio, velocity.prediction())
     }

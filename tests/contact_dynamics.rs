@@ -108,7 +108,7 @@ fn restitution_and_contact_time_match_for_mass_ratios_1_8_1000() {
 }
 
 /// Stable is not accurate: near the integrator's stability limit the engine's rebound is the
-/// scheme's own (engine::integrate::restitution_at_step, to rounding), far from e = 0.01, and a
+/// scheme's own (physics::stability::restitution_at_step, to rounding), far from e = 0.01, and a
 /// run at such a step is warned; at c = 50 it is within 5 % of e and no warning is given. With
 /// the half-step damping velocity the engine's rebound is that scheme's too: more damped, 0.004
 /// at c = 50.
@@ -146,7 +146,7 @@ fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
             }
         }
         let prediction = sim.model.damping_velocity.prediction();
-        let scheme = cemdem::engine::integrate::restitution_at_step(omega0 * dt, zeta, phase, prediction);
+        let scheme = cemdem::physics::stability::restitution_at_step(omega0 * dt, zeta, phase, prediction);
         eprintln!("c = {c}, {damping_velocity}: rebound {rebound:.5}, the scheme's {scheme:.5}, e = {e}");
         assert_relative_eq!(rebound, scheme, max_relative = 1e-6);
         let warning = sim.model.rebound_warning();

@@ -414,7 +414,7 @@ fn a_time_step_beyond_the_damped_contact_stability_is_refused() {
 
 /// A close-packed block of 108 equal spheres held at their adhesive equilibrium overlap (R/4),
 /// no gravity or drag, started from a small deterministic jitter: run at `factor` times the
-/// stable step of a close-packed cluster (engine::integrate::cluster_stable_step, the
+/// stable step of a close-packed cluster (physics::stability::cluster_stable_step, the
 /// predicted velocity's), with the given damping velocity. The largest speed at the end [m/s].
 fn close_packed_block_speed(factor: f64, damping_velocity: &str, steps: u64) -> f64 {
     let r = 1e-6;
@@ -442,7 +442,7 @@ fn close_packed_block_speed(factor: f64, damping_velocity: &str, steps: u64) -> 
     };
     let probe = write_scene("close-packed", &body(None), Some(&csv(&rows)));
     let predicted = common::load(&probe).1.damped_limit;
-    let cluster = cemdem::engine::integrate::cluster_stable_step(predicted.omega0, predicted.damping_ratio, 1.0);
+    let cluster = cemdem::physics::stability::cluster_stable_step(predicted.omega0, predicted.damping_ratio, 1.0);
     let path = write_scene("close-packed", &body(Some(factor * cluster)), Some(&csv(&rows)));
     let (_, mut sim) = simulation(&path);
     run_steps(&mut sim, steps);

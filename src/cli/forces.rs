@@ -1,12 +1,12 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
-use cemdem::engine::integrate::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
 use cemdem::physics::drag::stokes_coefficient;
 use cemdem::physics::pair::SurfaceTerms;
+use cemdem::physics::stability::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
 use cemdem::scene::Scene;
 use serde_json::json;
 use std::path::PathBuf;

@@ -14,6 +14,7 @@ pub mod friction;
 pub mod material;
 pub mod pair;
 pub mod retardation;
+pub mod stability;
 pub mod van_der_waals;
 
 /// A conservative normal interaction between two surfaces, as a function of their gap.
