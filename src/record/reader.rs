@@ -190,7 +190,13 @@ fn take_message(rec: &mut Recording, pending: &mut Frame, topic: &str, data: &[u
             }
         }
         TOPIC_STATS => {
-            Stats::decode(data).map_err(bad)?;
+            // A frame is its particles, then its contacts, then its statistics, of one step: a
+            // statistics message without them is damage (a record mistaken for a message), not
+            // a frame.
+            let s = Stats::decode(data).map_err(bad)?;
+            if rec.particles.is_empty() || pending.position.len() != rec.particles.len() || s.step != pending.step {
+                return Err(format!("statistics of step {} without that frame's particles and contacts", s.step));
+            }
         }
         TOPIC_EVENTS => {
             let e = Event::decode(data).map_err(bad)?;
