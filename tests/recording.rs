@@ -595,7 +595,16 @@ fn a_run_killed_by_sigkill_keeps_its_frames_up_to_about_a_second_before() {
 /// flipped at every offset, it returns the frames before the damage or an error.
 #[test]
 fn the_reader_survives_truncation_and_bit_flips_at_every_offset() {
-    let body = SCENE.replace("count = 50", "count = 6").replace("count = 5", "count = 1");
+    for seed in [11, 12] {
+        survives_damage_at_every_offset(seed);
+    }
+}
+
+fn survives_damage_at_every_offset(seed: u64) {
+    let body = SCENE
+        .replace("count = 50", "count = 6")
+        .replace("count = 5", "count = 1")
+        .replace("seed = 11", &format!("seed = {seed}"));
     let path = common::write_scene("fuzz-reader", &body, None);
     let out = path.with_file_name("small.mcap");
     ok(&cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--steps", "400", "--quiet"]));
