@@ -184,10 +184,9 @@ fn frictional_adhesive_trajectories_are_bit_identical_for_one_two_and_three_thre
     }
 }
 
-fn cemdem(args: &[&str]) -> std::process::Output {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem")).args(args).output().expect("cemdem runs");
-    assert!(out.status.success(), "cemdem failed: {}", String::from_utf8_lossy(&out.stderr));
-    out
+/// Runs `cemdem` with `args`, asserting that it succeeds.
+fn cemdem(args: &[&str]) {
+    common::ok(&common::cemdem(args));
 }
 
 fn last_frame(path: &std::path::Path) -> cemdem::frame::Frame {

@@ -2,6 +2,8 @@
 
 mod common;
 
+use common::{cemdem, ok};
+
 use cemdem::frame::Frame;
 use cemdem::record::mcap_writer::McapRecorder;
 use cemdem::record::{FrameStats, Observer, RunEvent, reader};
@@ -28,20 +30,6 @@ duration_s = 0.05
 [output]
 frame_interval_s = 0.0005
 "#;
-
-fn cemdem(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cemdem")).args(args).output().expect("cemdem runs")
-}
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "cemdem failed: {}\n{}",
-        String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 fn frames(path: &Path) -> Vec<Frame> {
     let mut all = Vec::new();

@@ -66,7 +66,6 @@ impl Simulation {
             tangential::open_spins(&mut sim.state, &sim.model, &sim.domain, false, false);
         }
         sim.pair_forces(0.0);
-        sim.stage_times = StageTimes::default();
         Ok(sim)
     }
 
@@ -121,10 +120,13 @@ impl Simulation {
                 rot.omega[i] = frame.angular_velocity.get(id).map_or(DVec3::ZERO, |w| DVec3::from_array(*w));
                 rot.torque[i] = frame.torque.get(id).map_or(DVec3::ZERO, |t| DVec3::from_array(*t));
             }
-            let index: std::collections::HashMap<u32, usize> =
-                st.id.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            // Ids are 0..n: memory index by id.
+            let mut index = vec![0; st.id.len()];
+            for (i, &id) in st.id.iter().enumerate() {
+                index[id as usize] = i;
+            }
             for w in &frame.wall_histories {
-                if let (Some(&i), true) = (index.get(&w.particle), (w.wall as usize) < state::WALLS) {
+                if let (Some(&i), true) = (index.get(w.particle as usize), (w.wall as usize) < state::WALLS) {
                     rot.walls[i][w.wall as usize] = w.history;
                     rot.touching_walls[i] = true;
                 }
@@ -154,7 +156,6 @@ impl Simulation {
     /// Adds the pair forces (and, with tangential mechanics, torques) to the particles' own,
     /// the displacements growing by `dt_growth` [s].
     fn pair_forces(&mut self, dt_growth: f64) {
-        let t0 = Instant::now();
         match &mut self.contact_history {
             None => forces::add_pair_forces(
                 &mut self.state,
@@ -173,7 +174,6 @@ impl Simulation {
                 dt_growth,
             ),
         }
-        self.stage_times.forces += t0.elapsed().as_secs_f64();
     }
 
     /// [`Simulation::advance_by`] with tangential mechanics: the same stages with the spins'
@@ -190,15 +190,17 @@ impl Simulation {
             if self.neighbours.is_stale(moved) {
                 self.refresh();
             }
-            self.stage_times.neighbours += t1.elapsed().as_secs_f64();
+            let t2 = Instant::now();
+            self.stage_times.neighbours += (t2 - t1).as_secs_f64();
             self.pair_forces(dt);
+            self.stage_times.forces += t2.elapsed().as_secs_f64();
             self.step += 1;
             close_previous = true;
         }
-        let t2 = Instant::now();
+        let t3 = Instant::now();
         integrate::kick(&mut self.state, dt);
         tangential::kick_spins(&mut self.state, dt);
-        self.stage_times.integration += t2.elapsed().as_secs_f64();
+        self.stage_times.integration += t3.elapsed().as_secs_f64();
         self.time = self.step as f64 * dt;
     }
 
@@ -294,7 +296,7 @@ impl Simulation {
             + self.neighbours.bytes()
             + self.pair_slots.capacity() * std::mem::size_of::<DVec4>()
             + self.contact_history.as_ref().map_or(0, ContactHistory::bytes)
-            + tangential::slot_bytes(&self.load_slots)
+            + self.load_slots.capacity() * std::mem::size_of::<tangential::PairLoad>()
     }
 
     pub fn particles(&self) -> Particles {

@@ -6,6 +6,11 @@ use crate::physics::friction::rotational_drag_coefficient;
 use crate::scene::insertion::Seeded;
 use glam::{DVec3, DVec4};
 
+/// Bytes held by a vector.
+fn b<T>(v: &Vec<T>) -> usize {
+    v.capacity() * std::mem::size_of::<T>()
+}
+
 /// The walls a particle can touch, in the order of [`Rotation::walls`]: the floor, then the
 /// sides at x = 0, x = L, y = 0, y = L.
 pub const WALLS: usize = 5;
@@ -48,9 +53,13 @@ impl Rotation {
     }
 
     fn bytes(&self) -> usize {
-        self.omega.capacity() * 72
-            + self.inv_inertia.capacity() * 16
-            + self.walls.capacity() * std::mem::size_of::<[History; WALLS]>()
+        b(&self.omega)
+            + b(&self.predicted)
+            + b(&self.torque)
+            + b(&self.inv_inertia)
+            + b(&self.drag)
+            + b(&self.walls)
+            + b(&self.touching_walls)
     }
 
     /// Rotational kinetic energy sum I omega^2 / 2 [J].
@@ -228,9 +237,6 @@ impl State {
 
     /// Bytes held by the arrays.
     pub fn bytes(&self) -> usize {
-        fn b<T>(v: &Vec<T>) -> usize {
-            v.capacity() * std::mem::size_of::<T>()
-        }
         b(&self.id)
             + b(&self.velocity)
             + b(&self.kinematics)

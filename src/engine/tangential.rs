@@ -342,8 +342,3 @@ impl WallContact {
         (force, torque)
     }
 }
-
-/// Bytes of the pair slots.
-pub fn slot_bytes(slots: &Vec<PairLoad>) -> usize {
-    slots.capacity() * std::mem::size_of::<PairLoad>()
-}

@@ -91,3 +91,19 @@ pub fn run_steps(sim: &mut Simulation, n: u64) {
         sim.advance();
     }
 }
+
+/// The `cemdem` binary run with `args`.
+pub fn cemdem(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_cemdem")).args(args).output().expect("cemdem runs")
+}
+
+/// `out`'s standard output, after asserting that the run succeeded.
+pub fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "cemdem failed: {}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
