@@ -542,6 +542,28 @@ impl Model {
         self.surface_forces(mi, mj, ri, rj).adhesion(gap) - shift
     }
 
+    /// The strongest adhesion at contact [N], |F_adh(0)| of Eq 12 less its cutoff shift, of
+    /// the scene's material pairs at each material's largest radius among `particles`; `None`
+    /// where no surface force is on. The top of the viewer's colour scale for contacts.
+    pub fn strongest_contact_adhesion(&self, particles: &crate::frame::Particles) -> Option<f64> {
+        if !self.terms.any() {
+            return None;
+        }
+        let mut largest = vec![0.0f64; self.materials.len()];
+        for (r, &m) in particles.radius.iter().zip(&particles.material) {
+            largest[m as usize] = largest[m as usize].max(*r);
+        }
+        let present: Vec<usize> = (0..largest.len()).filter(|&m| largest[m] > 0.0).collect();
+        let mut strongest = 0.0f64;
+        for &i in &present {
+            for &j in &present {
+                let law = Adhesion::new(self.surface_forces(i, j, largest[i], largest[j]), self.cutoff(i, j));
+                strongest = strongest.max(law.in_contact().abs());
+            }
+        }
+        Some(strongest)
+    }
+
     /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
     /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
     pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {

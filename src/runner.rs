@@ -11,7 +11,7 @@ use crate::record::{EventKind, FrameStats, Observer, RunEvent};
 use crate::scene::Scene;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Steps between watchdog and settling checks.
 pub const CHECK_EVERY: u64 = 100;
@@ -48,15 +48,35 @@ pub struct Outcome {
 pub struct Cadence {
     /// Steps between archived frames.
     pub frame_every: u64,
-    /// Steps between live frames.
-    pub live_every: u64,
 }
 
 impl Cadence {
     pub fn of(scene: &Scene, dt: f64) -> Cadence {
-        let steps = |t: f64| ((t / dt).round() as u64).max(1);
-        let frame_every = steps(scene.spec.output.frame_interval_s);
-        Cadence { frame_every, live_every: scene.spec.output.live_interval_s.map_or(frame_every, steps) }
+        Cadence { frame_every: ((scene.spec.output.frame_interval_s / dt).round() as u64).max(1) }
+    }
+}
+
+/// When to glimpse for live observers: on the wall clock, between runs of steps sized so that
+/// the clock is read about four times per interval, which never changes what is computed
+/// (the steps give the same bits however they are grouped).
+struct Glimpses {
+    interval: Duration,
+    /// Steps between looks at the clock.
+    run: u64,
+    last: Instant,
+}
+
+impl Glimpses {
+    fn of(live: &[Box<dyn Observer>]) -> Option<Glimpses> {
+        let interval = live.iter().filter_map(|o| o.glimpse_interval()).min()?;
+        Some(Glimpses { interval, run: 1, last: Instant::now() })
+    }
+
+    /// After `steps` steps that took `took`: whether a glimpse is due, and the next run's length.
+    fn after(&mut self, steps: u64, took: Duration) -> bool {
+        let per_step = took.as_secs_f64() / steps.max(1) as f64;
+        self.run = ((0.25 * self.interval.as_secs_f64() / per_step.max(1e-12)) as u64).clamp(1, CHECK_EVERY);
+        self.last.elapsed() >= self.interval
     }
 }
 
@@ -100,22 +120,18 @@ pub fn run(
     let first_step = sim.step;
     let recording_seconds = std::cell::Cell::new(0.0);
     let emit = |sim: &mut Simulation,
-                to_archive: bool,
-                to_live: bool,
                 archive: &mut [Box<dyn Observer>],
                 live: &mut [Box<dyn Observer>]|
      -> anyhow::Result<Arc<Frame>> {
         let t0 = Instant::now();
         let frame = Arc::new(sim.frame());
         let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
-        if to_archive && !archive.is_empty() {
+        if !archive.is_empty() {
             archive.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
             // A rebuild at every archived frame makes each frame an exact restart point.
             sim.refresh();
         }
-        if to_live {
-            live.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
-        }
+        live.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
         recording_seconds.set(recording_seconds.get() + t0.elapsed().as_secs_f64());
         Ok(frame)
     };
@@ -149,12 +165,13 @@ pub fn run(
             live,
         )?;
     }
-    let mut last = emit(sim, true, true, archive, live)?;
+    let mut last = emit(sim, archive, live)?;
     let mut last_archived = sim.step;
     let mut quiet_since: Option<f64> = None;
     let mut contacts = last.contacts.len();
     let mut end = End::Finished;
     let mut largest = initial;
+    let mut glimpses = Glimpses::of(live);
     while sim.step < end_step {
         if stop.load(Ordering::Relaxed) {
             end = End::Interrupted;
@@ -162,21 +179,31 @@ pub fn run(
         }
         // Up to the next step anything looks at the state: the stop flag, a frame, a check.
         let mut next = end_step.min(sim.step + CHECK_EVERY - sim.step % CHECK_EVERY);
-        for (present, every) in [(!archive.is_empty(), cadence.frame_every), (!live.is_empty(), cadence.live_every)] {
-            if present {
-                next = next.min(sim.step + every - sim.step % every);
-            }
+        if !archive.is_empty() {
+            next = next.min(sim.step + cadence.frame_every - sim.step % cadence.frame_every);
         }
-        sim.advance_by(next - sim.step);
+        if let Some(g) = &glimpses {
+            next = next.min(sim.step + g.run);
+        }
+        let (from, t0) = (sim.step, Instant::now());
+        sim.advance_by(next - from);
         // Frames cost an analysis each: make them only for observers that are there.
         let archive_now = !archive.is_empty() && sim.step % cadence.frame_every == 0;
-        let live_now = !live.is_empty() && sim.step % cadence.live_every == 0;
-        if archive_now || live_now {
-            last = emit(sim, archive_now, live_now, archive, live)?;
+        if archive_now {
+            last = emit(sim, archive, live)?;
             contacts = last.contacts.iter().filter(|c| c.gap < 0.0).count();
-            if archive_now {
-                last_archived = sim.step;
+            last_archived = sim.step;
+        }
+        if let Some(g) = glimpses.as_mut()
+            && g.after(sim.step - from, t0.elapsed())
+        {
+            if !archive_now {
+                let t1 = Instant::now();
+                let frame = Arc::new(sim.frame());
+                live.iter_mut().try_for_each(|o| o.glimpse(&frame))?;
+                recording_seconds.set(recording_seconds.get() + t1.elapsed().as_secs_f64());
             }
+            g.last = Instant::now();
         }
         if sim.step % CHECK_EVERY == 0 || archive_now {
             match watchdog::check(sim, &scene.spec.watchdog) {
@@ -207,7 +234,7 @@ pub fn run(
         }
     }
     if last_archived != sim.step {
-        last = emit(sim, true, true, archive, live)?;
+        last = emit(sim, archive, live)?;
     }
     let (kind, message) = match &end {
         End::Finished => (EventKind::Finished, format!("reached step {}", sim.step)),

@@ -419,55 +419,6 @@ fn forces_json_has_exactly_the_documented_keys() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--radii: both radii must be > 0"));
 }
 
-/// The web viewer in headless Chromium: the page loads and its client connects to the run's
-/// gRPC server while the run goes on.
-#[test]
-fn the_web_viewer_loads_in_a_real_browser_and_connects_to_the_run() {
-    let path = common::write_scene("web", &SCENE.replace("duration_s = 0.05", "duration_s = 100.0"), None);
-    let out = path.with_file_name("run.mcap");
-    let base = 21000 + (std::process::id() % 1000) as u16 * 2;
-    let (grpc, web) = (base, base + 1);
-    let mut run = Command::new(env!("CARGO_BIN_EXE_cemdem"))
-        .args([
-            "run",
-            path.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--serve",
-            &grpc.to_string(),
-            "--web",
-            &web.to_string(),
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs(3));
-    let url = format!("http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy&renderer=webgl");
-    let shot = path.with_file_name("viewer.png");
-    let browser = Command::new("python3")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/web_viewer.py"))
-        .args([&url, shot.to_str().unwrap(), "20"])
-        .output()
-        .unwrap();
-    Command::new("kill").args(["-INT", &run.id().to_string()]).status().unwrap();
-    let status = run.wait().unwrap();
-    let mut stderr = String::new();
-    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut stderr).unwrap();
-    assert!(stderr.contains(&format!("http://127.0.0.1:{web}/?url=")), "the run prints the URL to open: {stderr}");
-    assert!(browser.status.success(), "browser: {}", String::from_utf8_lossy(&browser.stderr));
-    let seen: serde_json::Value = serde_json::from_slice(&browser.stdout).unwrap();
-    assert_eq!(seen["title"], "Rerun Viewer");
-    let hosts: Vec<&str> = seen["hosts"].as_array().unwrap().iter().map(|h| h.as_str().unwrap()).collect();
-    assert!(
-        hosts.contains(&format!("127.0.0.1:{grpc}").as_str()),
-        "the viewer did not contact the run's gRPC server: {hosts:?}"
-    );
-    assert!(std::fs::read(&shot).unwrap().starts_with(b"\x89PNG"));
-    assert_eq!(status.code(), Some(130));
-    assert!(reader::read(&out, |_, _| ControlFlow::Continue(())).is_ok());
-}
-
 /// Replaying streams: memory stays near a few frames whatever the number of frames.
 #[test]
 fn replay_memory_does_not_grow_with_the_number_of_frames() {

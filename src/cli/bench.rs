@@ -5,6 +5,8 @@ use cemdem::engine::Simulation;
 use cemdem::model::Model;
 use cemdem::physics::contact::overlap_history;
 use cemdem::record::mcap_writer::McapRecorder;
+use cemdem::record::rerun_stream::{self, LiveRate, RerunStream, Sink};
+use cemdem::record::rerun_view::{STRONGEST_ADHESION, ViewedRun};
 use cemdem::record::{Observer, RunHeader};
 use cemdem::runner;
 use cemdem::scene::Scene;
@@ -53,6 +55,11 @@ pub struct Args {
     /// step: on a busy machine the two then see the same load.
     #[arg(long, value_name = "SCENE", conflicts_with_all = ["laws", "overlap_history", "dump"])]
     against: Option<PathBuf>,
+    /// Stream SCENE (not the `--against` scene) live, as `cemdem run --rrd` does, to an .rrd
+    /// file in the temporary directory at this many position updates per second of wall time:
+    /// with `--against` the same scene, the ratio is what the live stream costs.
+    #[arg(long, value_name = "HZ")]
+    live_rate: Option<f64>,
     /// Override a value of SCENE (not of the `--against` scene), as for `cemdem run`:
     /// KEY=VALUE, repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -361,6 +368,26 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
         let header = RunHeader::new(scene, sim.particles());
         archive.push(Box::new(McapRecorder::create(&out, &header)?));
     }
+    let mut live: Vec<Box<dyn Observer>> = Vec::new();
+    let rrd = out.with_extension("rrd");
+    if let Some(hz) = args.live_rate.filter(|_| turn.as_ref().is_none_or(|t| t.me == 0)) {
+        let header = RunHeader::new(scene, sim.particles());
+        let mut metadata = header.metadata.clone();
+        if let Some(f) = sim.model.strongest_contact_adhesion(&header.particles) {
+            metadata.insert(STRONGEST_ADHESION.into(), format!("{f:e}"));
+        }
+        let h = &header;
+        let run = ViewedRun::new(
+            &h.scene_name,
+            &h.particles,
+            &h.material_names,
+            h.box_size,
+            &metadata,
+            scene.spec.output.levels,
+        );
+        let rec = rerun_stream::open(&Sink::Rrd(rrd.clone()))?;
+        live.push(Box::new(RerunStream::start(rec, run, LiveRate::new(hz)?)?));
+    }
     let frame_every = runner::Cadence::of(scene, sim.model.dt).frame_every;
     // The checks just before a frame, or every check where frames come as often.
     let hands_over = |step: u64| {
@@ -373,7 +400,7 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
     }
     let mut held = 0.0;
     let outcome = pool.install(|| {
-        runner::run(&mut sim, scene, end, &mut archive, &mut [], &stop, &mut |p| {
+        runner::run(&mut sim, scene, end, &mut archive, &mut live, &stop, &mut |p| {
             if let Some(t) = turn.as_mut().filter(|_| p.step < end && hands_over(p.step)) {
                 held += t.give(p.step);
                 t.take(p.step);
@@ -387,6 +414,11 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
         o.finish()?;
     }
     let waited = finishing.elapsed().as_secs_f64();
+    for o in &mut live {
+        o.finish()?;
+    }
+    let live_bytes = std::fs::metadata(&rrd).map(|m| m.len()).ok();
+    let _ = std::fs::remove_file(&rrd);
     let wall_seconds = match turn.as_mut() {
         Some(t) => held + t.end_slice(sim.step),
         None => outcome.wall_seconds + waited,
@@ -440,6 +472,8 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
         "peak_rss_bytes_per_particle": peak_rss().map(|b| b as f64 / n),
         "recording_bytes": bytes,
         "recording_bytes_per_frame": bytes as f64 / frames as f64,
+        "live_rate_hz": args.live_rate.filter(|_| live_bytes.is_some()),
+        "live_rrd_bytes": live_bytes,
         "kinetic_energy_j": kinetic_energy,
     });
     let mut text = String::new();
@@ -484,6 +518,9 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
         peak_rss().map_or(f64::NAN, |b| b as f64 / n)
     )?;
     writeln!(text, "  recording         {} bytes, {:.0} per frame", bytes, bytes as f64 / frames as f64)?;
+    if let (Some(hz), Some(b)) = (args.live_rate, live_bytes) {
+        writeln!(text, "  live stream       {hz} updates/s to an .rrd of {b} bytes")?;
+    }
     writeln!(text, "  kinetic energy    {kinetic_energy:.6e} J")?;
     // Dropping the turn afterwards hands the machine over for good.
     let slices = turn.as_mut().map_or(Vec::new(), |t| std::mem::take(&mut t.slices));

@@ -7,6 +7,7 @@ use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
 use cemdem::record::reader::{self, Recording};
 use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, Sink};
+use cemdem::record::rerun_view::{self, ViewedRun};
 use rayon::prelude::*;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -329,17 +330,26 @@ fn warn_lost(lost: Option<String>) {
 fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
     let rec_stream = rerun_stream::open(sink)?;
     for path in &args.recordings {
-        let mut logged = false;
+        let mut viewed: Option<ViewedRun> = None;
         let mut failure = None;
         let (_, lost) = reader::read_salvaging(path, |rec, frame| {
-            if !logged {
-                if let Err(e) = rerun_stream::log_static(&rec_stream, &rec.particles, &rec.material_names, rec.box_size)
-                {
+            if viewed.is_none() {
+                let name = rec.metadata.get("scene_name").cloned().unwrap_or_else(|| path.display().to_string());
+                let run = ViewedRun::new(
+                    &name,
+                    &rec.particles,
+                    &rec.material_names,
+                    rec.box_size,
+                    &rec.metadata,
+                    args.levels,
+                );
+                if let Err(e) = rerun_view::log_static(&rec_stream, &run) {
                     failure = Some(e);
                     return ControlFlow::Break(());
                 }
-                logged = true;
+                viewed = Some(run);
             }
+            let Some(run) = &viewed else { return ControlFlow::Break(()) };
             if (rec.frames - 1) % every == 0 {
                 let stats = cemdem::runner::frame_stats(
                     &frame,
@@ -348,7 +358,7 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
                     rec.box_size,
                     args.levels,
                 );
-                if let Err(e) = rerun_stream::log_frame(&rec_stream, &frame, &stats, &rec.particles) {
+                if let Err(e) = rerun_view::log_frame(&rec_stream, run, &frame, &stats) {
                     failure = Some(e);
                     return ControlFlow::Break(());
                 }

@@ -7,7 +7,8 @@ use cemdem::engine::Simulation;
 use cemdem::model::Model;
 use cemdem::record::mcap_writer::McapRecorder;
 use cemdem::record::reader;
-use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, RerunStream, Sink};
+use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, LiveRate, RerunStream, Sink};
+use cemdem::record::rerun_view::{STRONGEST_ADHESION, ViewedRun};
 use cemdem::record::{Observer, RunHeader};
 use cemdem::runner::{self, End, Progress};
 use cemdem::scene::insertion::{self, Seeded};
@@ -63,6 +64,12 @@ pub struct Args {
     /// Save a Rerun recording (.rrd).
     #[arg(long)]
     rrd: Option<PathBuf>,
+    /// Position updates per second of wall time sent to the live stream (--spawn, --connect,
+    /// --serve, --web, --rrd), apart from the archive's frames; contacts and plots follow at
+    /// most once a second, and at every archived frame. Updates a slow viewer cannot take are
+    /// dropped, never queued.
+    #[arg(long, value_name = "HZ", default_value_t = rerun_stream::DEFAULT_LIVE_RATE_HZ)]
+    live_rate: f64,
     /// Override a scene value: KEY=VALUE with a dotted key, as time.safety_factor=5 or
     /// particles.0.count=100; repeatable. The recording holds the scene as overridden.
     #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
@@ -114,7 +121,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let header = run_header(&scene, &sim, threads, resume_from.as_ref().map(|r| r.0.as_path()));
     let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header)?)];
     let mut live: Vec<Box<dyn Observer>> = Vec::new();
-    let _web = start_live(&args, &header, &mut live)?;
+    let _web = start_live(&args, &header, scene.spec.output.levels, &mut live)?;
 
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
     let bar = if args.quiet {
@@ -142,8 +149,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
         o.finish()?;
     }
     let wall_seconds = outcome.as_ref().map_or(0.0, |o| o.wall_seconds) + finishing.elapsed().as_secs_f64();
+    // The archive is the record of truth; a live view that failed at the end is only reported.
     for o in live.iter_mut() {
-        o.finish()?;
+        if let Err(e) = o.finish() {
+            eprintln!("warning: live stream: {e:#}");
+        }
     }
     let outcome = outcome?;
 
@@ -318,6 +328,9 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
             put("rotational_relaxation_s", format!("{tau:e} ({who})"));
         }
     }
+    if let Some(f) = m.strongest_contact_adhesion(&sim.particles()) {
+        put(STRONGEST_ADHESION, format!("{f:e}"));
+    }
     if let Some(r) = resumed {
         put("resumed_from", r.display().to_string());
     }
@@ -346,6 +359,7 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
 fn start_live(
     args: &Args,
     header: &RunHeader,
+    levels: usize,
     live: &mut Vec<Box<dyn Observer>>,
 ) -> Result<Option<Box<dyn std::any::Any>>> {
     let serve = args.serve.or(args.web.map(|_| 9876));
@@ -369,7 +383,9 @@ fn start_live(
         return Ok(None);
     };
     let rec = rerun_stream::open(&sink)?;
-    live.push(Box::new(RerunStream::start(rec, header)?));
+    let h = header;
+    let run = ViewedRun::new(&h.scene_name, &h.particles, &h.material_names, h.box_size, &h.metadata, levels);
+    live.push(Box::new(RerunStream::start(rec, run, LiveRate::new(args.live_rate)?)?));
     if let Sink::Serve { bind, port } = &sink {
         let host = if bind == "0.0.0.0" { "HOST".to_string() } else { bind.clone() };
         eprintln!("Rerun gRPC server: rerun --connect rerun+http://{host}:{port}/proxy");

@@ -5,6 +5,7 @@ pub mod mcap_writer;
 pub mod point_cloud;
 pub mod reader;
 pub mod rerun_stream;
+pub mod rerun_view;
 pub mod schema;
 
 use crate::analysis::packing::Level;
@@ -87,7 +88,17 @@ pub struct RunEvent {
 }
 
 pub trait Observer: Send {
+    /// An archived frame, with its statistics.
     fn frame(&mut self, frame: &Arc<Frame>, stats: &FrameStats) -> anyhow::Result<()>;
+    /// Wall time between the glimpses this observer wants (a live view); `None`, none.
+    fn glimpse_interval(&self) -> Option<std::time::Duration> {
+        None
+    }
+    /// The state between archived frames, at about [`Observer::glimpse_interval`], without
+    /// statistics. Glimpses never change what the run computes.
+    fn glimpse(&mut self, _frame: &Arc<Frame>) -> anyhow::Result<()> {
+        Ok(())
+    }
     fn event(&mut self, event: &RunEvent) -> anyhow::Result<()>;
     /// Flushes and closes; the observer is done afterwards.
     fn finish(&mut self) -> anyhow::Result<()>;

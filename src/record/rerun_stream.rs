@@ -1,18 +1,22 @@
-//! The live Rerun stream: particles as one `Points3D` entity (radii, one class per
-//! material), contacts as one `LineStrips3D` coloured by adhesion force, the box, and time
-//! series as `Scalars`, on the timelines `step` and `sim_time`.
+//! The live Rerun stream: where it goes, and how it keeps up without slowing the run.
 //!
-//! Logging runs on its own thread behind a queue of two frames; a frame that finds the queue
-//! full is dropped, so a slow or absent viewer never stalls the simulation.
+//! The runner hands the stream a glimpse of the state (positions, contacts) at a wall-clock
+//! rate ([`LiveRate`], 10 per second by default) and every archived frame with its statistics.
+//! Logging runs on its own thread behind a queue of two messages; a message that finds the
+//! queue full is dropped, so a slow, frozen or vanished viewer never stalls the simulation.
+//! That thread logs positions of every glimpse, and the contact network and statistics (whose
+//! analysis it computes itself, off the stepping thread) at most once per
+//! [`NETWORK_INTERVAL`] of wall time, and at every archived frame. What is drawn, and how, is
+//! [`super::rerun_view`]'s.
 
-use super::{FrameStats, Observer, RunEvent, RunHeader};
-use crate::frame::{Frame, Particles};
+use super::rerun_view::{self, ViewedRun};
+use super::{FrameStats, Observer, RunEvent};
+use crate::frame::Frame;
 use anyhow::{Context, Result};
-use crossbeam_channel::{Sender, TrySendError, bounded};
+use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::sync::Arc;
-use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Where the stream goes.
 #[derive(Debug, Clone)]
@@ -29,12 +33,42 @@ pub enum Sink {
 
 pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 
-/// Material colours, by class id.
-const PALETTE: [[u8; 3]; 6] =
-    [[128, 128, 128], [230, 200, 120], [120, 170, 230], [200, 90, 90], [120, 200, 120], [180, 120, 200]];
+/// Live position updates per second of wall time, by default.
+pub const DEFAULT_LIVE_RATE_HZ: f64 = 10.0;
+
+/// Wall time between updates of the contact network and the plots of a live stream.
+pub const NETWORK_INTERVAL: Duration = Duration::from_secs(1);
+
+/// How often a live stream wants the state, in updates per second of wall time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveRate(f64);
+
+impl LiveRate {
+    pub fn new(hz: f64) -> Result<LiveRate> {
+        anyhow::ensure!(hz.is_finite() && hz > 0.0 && hz <= 1000.0, "--live-rate: {hz} is not in (0, 1000] per second");
+        Ok(LiveRate(hz))
+    }
+
+    pub fn interval(self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.0)
+    }
+}
+
+impl Default for LiveRate {
+    fn default() -> Self {
+        LiveRate(DEFAULT_LIVE_RATE_HZ)
+    }
+}
+
+/// Bytes the SDK may hold between logging and its sink before the logging thread waits (its
+/// default is 100 MiB): past that, updates are dropped by the stream, not held for a viewer.
+const SDK_BYTES_IN_FLIGHT: u64 = 16 << 20;
 
 pub fn open(sink: &Sink) -> Result<RecordingStream> {
-    let builder = RecordingStreamBuilder::new("cemdem");
+    let builder = RecordingStreamBuilder::new("cemdem").batcher_config(rerun::log::ChunkBatcherConfig {
+        max_bytes_in_flight: SDK_BYTES_IN_FLIGHT,
+        ..rerun::log::ChunkBatcherConfig::DEFAULT
+    });
     let rec = match sink {
         Sink::Spawn => builder.spawn().context("--spawn: cannot start a Rerun viewer (is `rerun` on PATH?)")?,
         Sink::Connect(url) => builder.connect_grpc_opts(url.clone()).with_context(|| format!("--connect {url}"))?,
@@ -52,39 +86,37 @@ pub fn open(sink: &Sink) -> Result<RecordingStream> {
 }
 
 enum Msg {
+    Glimpse(Arc<Frame>),
     Frame(Arc<Frame>, FrameStats),
     Event(RunEvent),
 }
 
+/// How long the end of a run waits for the logging thread to hand its last messages over.
+pub const FINISH_WAIT: Duration = Duration::from_secs(5);
+
 pub struct RerunStream {
     tx: Option<Sender<Msg>>,
-    handle: Option<JoinHandle<Result<()>>>,
-    pub dropped: u64,
+    /// The logging thread's outcome, once it has ended.
+    done: Receiver<Result<()>>,
+    rate: LiveRate,
+    /// Messages offered, and dropped because the logging thread was behind.
+    offered: u64,
+    dropped: u64,
 }
 
 impl RerunStream {
-    pub fn start(rec: RecordingStream, header: &RunHeader) -> Result<RerunStream> {
-        log_static(&rec, &header.particles, &header.material_names, header.box_size)?;
-        let particles = header.particles.clone();
+    pub fn start(rec: RecordingStream, run: ViewedRun, rate: LiveRate) -> Result<RerunStream> {
+        rerun_view::log_static(&rec, &run)?;
         let (tx, rx) = bounded::<Msg>(2);
-        let handle = std::thread::Builder::new().name("rerun-stream".into()).spawn(move || {
-            for msg in rx {
-                match msg {
-                    Msg::Frame(f, s) => log_frame(&rec, &f, &s, &particles)?,
-                    Msg::Event(e) => {
-                        rec.set_time_sequence("step", e.step as i64);
-                        rec.set_duration_secs("sim_time", e.time);
-                        rec.log("events", &rerun::TextLog::new(format!("{}: {}", e.kind.as_str(), e.message)))?;
-                    }
-                }
-            }
-            let _ = rec.flush_with_timeout(Duration::from_secs(2));
-            Ok(())
+        let (finished, done) = bounded(1);
+        std::thread::Builder::new().name("rerun-stream".into()).spawn(move || {
+            let _ = finished.send(log_until_closed(&rec, &run, rx));
         })?;
-        Ok(RerunStream { tx: Some(tx), handle: Some(handle), dropped: 0 })
+        Ok(RerunStream { tx: Some(tx), done, rate, offered: 0, dropped: 0 })
     }
 
     fn offer(&mut self, msg: Msg) {
+        self.offered += 1;
         if let Some(tx) = &self.tx {
             match tx.try_send(msg) {
                 Ok(()) => {}
@@ -95,22 +127,80 @@ impl RerunStream {
     }
 }
 
+/// The logging thread: logs what comes until the queue closes, then flushes for up to 2 s.
+fn log_until_closed(rec: &RecordingStream, run: &ViewedRun, rx: Receiver<Msg>) -> Result<()> {
+    let mut network_logged: Option<Instant> = None;
+    for msg in rx {
+        match msg {
+            Msg::Glimpse(f) => {
+                if network_logged.is_none_or(|t| t.elapsed() >= NETWORK_INTERVAL) {
+                    let stats = crate::runner::frame_stats(
+                        &f,
+                        &run.particles,
+                        run.material_names.len(),
+                        run.box_size,
+                        run.levels,
+                    );
+                    rerun_view::log_frame(rec, run, &f, &stats)?;
+                    network_logged = Some(Instant::now());
+                } else {
+                    rerun_view::log_positions(rec, &f)?;
+                }
+            }
+            Msg::Frame(f, s) => {
+                rerun_view::log_frame(rec, run, &f, &s)?;
+                network_logged = Some(Instant::now());
+            }
+            Msg::Event(e) => rerun_view::log_event(rec, &e)?,
+        }
+    }
+    let _ = rec.flush_with_timeout(Duration::from_secs(2));
+    Ok(())
+}
+
 impl Observer for RerunStream {
     fn frame(&mut self, frame: &Arc<Frame>, stats: &FrameStats) -> Result<()> {
         self.offer(Msg::Frame(frame.clone(), stats.clone()));
         Ok(())
     }
 
-    fn event(&mut self, event: &RunEvent) -> Result<()> {
-        self.offer(Msg::Event(event.clone()));
+    fn glimpse_interval(&self) -> Option<Duration> {
+        Some(self.rate.interval())
+    }
+
+    fn glimpse(&mut self, frame: &Arc<Frame>) -> Result<()> {
+        self.offer(Msg::Glimpse(frame.clone()));
         Ok(())
     }
 
+    fn event(&mut self, event: &RunEvent) -> Result<()> {
+        // Events are few and say why a run ended: they wait a little for room, where frames do not.
+        if let Some(tx) = &self.tx
+            && tx.send_timeout(Msg::Event(event.clone()), Duration::from_millis(200)).is_err()
+        {
+            self.dropped += 1;
+        }
+        Ok(())
+    }
+
+    /// Closes the queue and waits up to [`FINISH_WAIT`] for the logging thread: a viewer that
+    /// stopped reading holds that thread in the SDK's sink, and must not hold the run's end.
     fn finish(&mut self) -> Result<()> {
-        self.tx.take();
-        match self.handle.take() {
-            Some(h) => h.join().map_err(|_| anyhow::anyhow!("the Rerun thread panicked"))?,
-            None => Ok(()),
+        if self.tx.take().is_none() {
+            return Ok(());
+        }
+        if self.dropped > 0 {
+            eprintln!(
+                "live stream: {} of {} updates dropped (the viewer or its link was slower than the run)",
+                self.dropped, self.offered
+            );
+        }
+        match self.done.recv_timeout(FINISH_WAIT) {
+            Ok(outcome) => outcome,
+            Err(_) => anyhow::bail!(
+                "the Rerun viewer took no data for {} s; its stream was left unfinished",
+                FINISH_WAIT.as_secs()
+            ),
         }
     }
 }
@@ -119,84 +209,4 @@ impl Drop for RerunStream {
     fn drop(&mut self) {
         let _ = self.finish();
     }
-}
-
-/// Logs what does not change: material classes, the box, particle radii and classes.
-pub fn log_static(
-    rec: &RecordingStream,
-    particles: &Particles,
-    material_names: &[String],
-    box_size: [f64; 3],
-) -> Result<()> {
-    let classes: Vec<(u16, String, rerun::Rgba32)> = material_names
-        .iter()
-        .enumerate()
-        .map(|(i, n)| {
-            let [r, g, b] = PALETTE[i % PALETTE.len()];
-            (i as u16, n.clone(), rerun::Rgba32::from_rgb(r, g, b))
-        })
-        .collect();
-    rec.log_static("/", &rerun::AnnotationContext::new(classes.iter().map(|(i, n, c)| (*i, n.as_str(), *c))))?;
-    let s = box_size.map(|x| x as f32);
-    rec.log_static("box", &rerun::Boxes3D::from_mins_and_sizes([[0.0, 0.0, 0.0]], [s]))?;
-    rec.log_static(
-        "particles",
-        &rerun::Points3D::update_fields()
-            .with_radii(particles.radius.iter().map(|&r| r as f32))
-            .with_class_ids(particles.material.iter().copied()),
-    )?;
-    Ok(())
-}
-
-/// Blue (weak) to red (strong) by adhesion relative to the frame's strongest.
-fn colour(adhesion: f64, max: f64) -> rerun::Color {
-    let t = if max > 0.0 { (adhesion.abs() / max).clamp(0.0, 1.0) } else { 0.0 };
-    rerun::Color::from_rgb((40.0 + 215.0 * t) as u8, 80, (255.0 - 215.0 * t) as u8)
-}
-
-/// Logs one frame on the `step` and `sim_time` timelines.
-pub fn log_frame(rec: &RecordingStream, frame: &Frame, stats: &FrameStats, particles: &Particles) -> Result<()> {
-    rec.set_time_sequence("step", frame.step as i64);
-    rec.set_duration_secs("sim_time", frame.time);
-    let positions: Vec<[f32; 3]> = frame.position.iter().map(|p| p.map(|x| x as f32)).collect();
-    rec.log("particles", &rerun::Points3D::update_fields().with_positions(positions.iter().copied()))?;
-    let max = frame.contacts.iter().map(|c| c.adhesion.abs()).fold(0.0, f64::max);
-    let strips = frame.contacts.iter().map(|c| [positions[c.a as usize], positions[c.b as usize]]);
-    rec.log(
-        "contacts",
-        &rerun::LineStrips3D::new(strips)
-            .with_colors(frame.contacts.iter().map(|c| colour(c.adhesion, max)))
-            .with_radii(
-                frame
-                    .contacts
-                    .iter()
-                    .map(|c| (0.25 * particles.radius[c.a as usize].min(particles.radius[c.b as usize])) as f32),
-            ),
-    )?;
-    if !frame.friction.is_empty() {
-        // Sliding contacts (at their Coulomb limit) once more, thicker and in Okabe-Ito
-        // yellow: distinct from the blue-to-red adhesion scale for any colour vision.
-        let sliding: Vec<usize> = (0..frame.contacts.len()).filter(|&k| frame.friction[k].sliding).collect();
-        let c = &frame.contacts;
-        rec.log(
-            "sliding_contacts",
-            &rerun::LineStrips3D::new(
-                sliding.iter().map(|&k| [positions[c[k].a as usize], positions[c[k].b as usize]]),
-            )
-            .with_colors([rerun::Color::from_rgb(240, 228, 66)])
-            .with_radii(
-                sliding
-                    .iter()
-                    .map(|&k| (0.4 * particles.radius[c[k].a as usize].min(particles.radius[c[k].b as usize])) as f32),
-            ),
-        )?;
-    }
-    rec.log("stats/kinetic_energy_j", &rerun::Scalars::new([stats.kinetic_energy]))?;
-    rec.log("stats/max_speed_m_per_s", &rerun::Scalars::new([stats.max_speed]))?;
-    rec.log("stats/contacts", &rerun::Scalars::new([stats.contacts as f64]))?;
-    rec.log("stats/mean_coordination", &rerun::Scalars::new([stats.mean_coordination]))?;
-    for (k, l) in stats.levels.iter().enumerate() {
-        rec.log(format!("packing/level_{}", k + 1), &rerun::Scalars::new([l.packing_density]))?;
-    }
-    Ok(())
 }

@@ -322,9 +322,6 @@ impl Validator<'_> {
             }
         }
         self.positive("output.frame_interval_s", spec.output.frame_interval_s)?;
-        if let Some(l) = spec.output.live_interval_s {
-            self.positive("output.live_interval_s", l)?;
-        }
         if spec.output.levels == 0 {
             return Err(self.err("output.levels", "must be >= 1"));
         }

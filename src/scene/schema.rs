@@ -274,13 +274,11 @@ pub struct OutputSpec {
     pub frame_interval_s: f64,
     /// Height levels of the packing profile (paper: 7).
     pub levels: usize,
-    /// Simulated time between frames sent to a live viewer [s]; default the frame interval.
-    pub live_interval_s: Option<f64>,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { frame_interval_s: 0.01, levels: 7, live_interval_s: None }
+        OutputSpec { frame_interval_s: 0.01, levels: 7 }
     }
 }
 
