@@ -269,3 +269,31 @@ fn ok_run(dir: &Path, args: &[&str], what: &str) -> String {
     assert!(status.success(), "the run {what} failed: {stderr}");
     stderr
 }
+
+/// The Foxglove layout in docs/ subscribes only to what a recording holds: its topics, the
+/// fields it plots (each a number in the last message) and the point cloud's colour field,
+/// decoded with the Python mcap libraries.
+#[test]
+fn the_foxglove_layout_names_only_what_a_recording_holds() {
+    let path = common::write_scene("foxglove", SCENE, None);
+    let out = path.with_file_name("run.mcap");
+    common::ok(&common::cemdem(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "2000",
+        "--quiet",
+    ]));
+    let check = Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/foxglove_layout.py"))
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/foxglove-layout.json"))
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}", String::from_utf8_lossy(&check.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&check.stdout).unwrap();
+    assert_eq!(v["missing"], serde_json::json!([]), "{v}");
+    assert!(v["checked"].as_array().unwrap().len() >= 12, "{v}");
+}

@@ -127,22 +127,19 @@ impl ViewedRun {
 /// the 3-D view's blueprint path, for its camera.
 pub fn blueprint() -> (Blueprint, String) {
     let plots = Vertical::new([
-        TimeSeriesView::new("Packing density per level (bottom to top)").with_origin("plots/packing").into(),
-        TimeSeriesView::new("log10 kinetic energy [J] and largest speed [m/s]").with_origin("plots/log10").into(),
-        Horizontal::new([
-            TimeSeriesView::new("Contacts").with_origin("plots/contacts").into(),
-            TimeSeriesView::new("Mean coordination").with_origin("plots/coordination").into(),
-        ])
-        .into(),
+        TimeSeriesView::new("Packing per level").with_origin("plots/packing").into(),
+        TimeSeriesView::new("log10 KE [J], max speed [m/s]").with_origin("plots/log10").into(),
+        TimeSeriesView::new("Contacts").with_origin("plots/contacts").into(),
+        TimeSeriesView::new("Mean coordination").with_origin("plots/coordination").into(),
         Tabs::new([
             TextDocumentView::new("Run and legend").with_origin("run").into(),
             TextLogView::new("Events").with_origin("events").into(),
         ])
         .into(),
     ])
-    .with_row_shares([1.0, 1.0, 0.8, 1.2]);
+    .with_row_shares([1.0, 1.0, 0.6, 0.6, 1.0]);
     let view: rerun::blueprint::ContainerLike =
-        Spatial3DView::new("Particles and contacts (lengths in um)").with_origin(WORLD).into();
+        Spatial3DView::new("Particles and contacts (lengths in um, world_um)").with_origin(WORLD).into();
     let rerun::blueprint::ContainerLike::View(v) = &view else { unreachable!("a view converts to a view") };
     let path = v.blueprint_path().to_string();
     let collapsed = || rerun::blueprint::components::PanelState::Collapsed;
