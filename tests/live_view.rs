@@ -182,6 +182,12 @@ fn a_minute_of_the_paper_scene_in_an_rrd_updates_positions_every_second() {
     let (code, stderr) = interrupt(run);
     let wall = started.elapsed().as_secs_f64();
     assert_eq!(code, Some(130), "{stderr}");
+    let verify = Command::new("rerun").args(["rrd", "verify"]).arg(&rrd).output().unwrap();
+    assert!(
+        verify.status.success(),
+        "an interrupted run's .rrd is finished: {}",
+        String::from_utf8_lossy(&verify.stderr)
+    );
     let updates = position_updates(&rrd);
     assert!(updates as f64 >= wall, "{updates} position updates in {wall:.1} s of wall time");
     let frames = reader::read(&dir.join("run.mcap"), |_, _| ControlFlow::Continue(())).unwrap().frames;

@@ -110,7 +110,10 @@ impl RerunStream {
         let (tx, rx) = bounded::<Msg>(2);
         let (finished, done) = bounded(1);
         std::thread::Builder::new().name("rerun-stream".into()).spawn(move || {
-            let _ = finished.send(log_until_closed(&rec, &run, rx));
+            let outcome = log_until_closed(&rec, &run, rx);
+            // Dropping the stream finishes its sink (an .rrd's footer) before the run may exit.
+            drop(rec);
+            let _ = finished.send(outcome);
         })?;
         Ok(RerunStream { tx: Some(tx), done, rate, offered: 0, dropped: 0 })
     }
