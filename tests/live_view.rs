@@ -3,8 +3,8 @@
 
 mod common;
 
-use cemdem::frame::Frame;
-use cemdem::record::{FrameStats, Observer, RunEvent, reader};
+use cemdem::record::{Observer, reader};
+use common::Capture;
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -14,49 +14,9 @@ use std::time::{Duration, Instant};
 
 const PAPER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml");
 
-const SCENE: &str = r#"
-seed = 11
-[box]
-size_um = [30.0, 30.0, 40.0]
-[[particles]]
-material = "clinker"
-count = 50
-radius = { distribution = "uniform", min_um = 2.0, max_um = 3.5 }
-[[particles]]
-material = "quartz"
-count = 5
-radius = { distribution = "uniform", min_um = 3.0, max_um = 4.0 }
-[time]
-duration_s = 0.05
-[output]
-frame_interval_s = 0.0002
-"#;
-
-/// Keeps the archived frames; with `glimpses`, asks for a glimpse as often as there can be one
-/// (every run of steps) and counts them.
-struct Watcher {
-    frames: Arc<Mutex<Vec<Arc<Frame>>>>,
-    glimpses: Option<Arc<AtomicU64>>,
-}
-
-impl Observer for Watcher {
-    fn frame(&mut self, frame: &Arc<Frame>, _: &FrameStats) -> anyhow::Result<()> {
-        self.frames.lock().unwrap().push(frame.clone());
-        Ok(())
-    }
-    fn glimpse_interval(&self) -> Option<Duration> {
-        self.glimpses.as_ref().map(|_| Duration::ZERO)
-    }
-    fn glimpse(&mut self, _: &Arc<Frame>) -> anyhow::Result<()> {
-        self.glimpses.as_ref().unwrap().fetch_add(1, Ordering::Relaxed);
-        Ok(())
-    }
-    fn event(&mut self, _: &RunEvent) -> anyhow::Result<()> {
-        Ok(())
-    }
-    fn finish(&mut self) -> anyhow::Result<()> {
-        Ok(())
-    }
+/// The small mix with a frame every 0.2 ms: about ten frames in the 12,000 steps below.
+fn scene() -> String {
+    common::SMALL_MIX.replace("frame_interval_s = 0.0005", "frame_interval_s = 0.0002")
 }
 
 /// Live glimpses break the run into short runs of steps and read the state between them: the
@@ -64,16 +24,15 @@ impl Observer for Watcher {
 #[test]
 fn glimpses_for_a_live_view_leave_the_run_unchanged_bit_for_bit() {
     for extra in ["", "[contact]\nsliding_friction = 0.5\nrolling_friction = 0.1\n"] {
-        let path = common::write_scene("glimpses", &format!("{SCENE}{extra}"), None);
+        let path = common::write_scene("glimpses", &format!("{}{extra}", scene()), None);
         let run = |glimpse: bool| {
             let (scene, mut sim) = common::simulation(&path);
             let frames = Arc::new(Mutex::new(Vec::new()));
             let count = Arc::new(AtomicU64::new(0));
-            let mut archive: Vec<Box<dyn Observer>> =
-                vec![Box::new(Watcher { frames: frames.clone(), glimpses: None })];
+            let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(Capture::frames(frames.clone()))];
             let mut live: Vec<Box<dyn Observer>> = Vec::new();
             if glimpse {
-                live.push(Box::new(Watcher {
+                live.push(Box::new(Capture {
                     frames: Arc::new(Mutex::new(Vec::new())),
                     glimpses: Some(count.clone()),
                 }));
@@ -281,7 +240,7 @@ fn ok_run(dir: &Path, args: &[&str], what: &str) -> String {
 /// decoded with the Python mcap libraries.
 #[test]
 fn the_foxglove_layout_names_only_what_a_recording_holds() {
-    let path = common::write_scene("foxglove", SCENE, None);
+    let path = common::write_scene("foxglove", &scene(), None);
     let out = path.with_file_name("run.mcap");
     common::ok(&common::cemdem(&[
         "run",

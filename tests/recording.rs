@@ -2,34 +2,18 @@
 
 mod common;
 
-use common::{cemdem, ok};
+use common::{Capture, cemdem, ok};
 
 use cemdem::frame::Frame;
 use cemdem::record::mcap_writer::McapRecorder;
-use cemdem::record::{FrameStats, Observer, RunEvent, reader};
+use cemdem::record::{Observer, reader};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-const SCENE: &str = r#"
-seed = 11
-[box]
-size_um = [30.0, 30.0, 40.0]
-[[particles]]
-material = "clinker"
-count = 50
-radius = { distribution = "uniform", min_um = 2.0, max_um = 3.5 }
-[[particles]]
-material = "quartz"
-count = 5
-radius = { distribution = "uniform", min_um = 3.0, max_um = 4.0 }
-[time]
-duration_s = 0.05
-[output]
-frame_interval_s = 0.0005
-"#;
+const SCENE: &str = common::SMALL_MIX;
 
 fn frames(path: &Path) -> Vec<Frame> {
     let mut all = Vec::new();
@@ -41,22 +25,6 @@ fn frames(path: &Path) -> Vec<Frame> {
     all
 }
 
-/// Keeps every frame a run hands to it, shared with the test.
-struct Capture(Arc<std::sync::Mutex<Vec<Arc<Frame>>>>);
-
-impl Observer for Capture {
-    fn frame(&mut self, frame: &Arc<Frame>, _: &FrameStats) -> anyhow::Result<()> {
-        self.0.lock().unwrap().push(frame.clone());
-        Ok(())
-    }
-    fn event(&mut self, _: &RunEvent) -> anyhow::Result<()> {
-        Ok(())
-    }
-    fn finish(&mut self) -> anyhow::Result<()> {
-        Ok(())
-    }
-}
-
 #[test]
 fn a_recording_decodes_back_to_the_simulated_state_exactly() {
     let path = common::write_scene("roundtrip", SCENE, None);
@@ -66,7 +34,7 @@ fn a_recording_decodes_back_to_the_simulated_state_exactly() {
     header.metadata.insert("seed".into(), "11".into());
     let mut archive: Vec<Box<dyn Observer>> = vec![Box::new(McapRecorder::create(&out, &header).unwrap())];
     let captured = Arc::new(std::sync::Mutex::new(Vec::new()));
-    let mut capture: Vec<Box<dyn Observer>> = vec![Box::new(Capture(captured.clone()))];
+    let mut capture: Vec<Box<dyn Observer>> = vec![Box::new(Capture::frames(captured.clone()))];
     let end = sim.step + 12000;
     cemdem::runner::run(&mut sim, &scene, end, &mut archive, &mut capture, &AtomicBool::new(false), &mut |_| {})
         .unwrap();

@@ -2,11 +2,15 @@
 #![allow(dead_code)]
 
 use cemdem::engine::Simulation;
+use cemdem::frame::Frame;
 use cemdem::model::Model;
+use cemdem::record::{FrameStats, Observer, RunEvent};
 use cemdem::scene::Scene;
 use cemdem::scene::insertion::insert;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
@@ -52,6 +56,60 @@ surface_potential_v = 0.016
 permittivity = 1.55
 refractive_index = 2.00
 "#;
+
+/// 55 particles of two materials in a 30 x 30 x 40 um box: a scene of a few seconds.
+pub const SMALL_MIX: &str = r#"
+seed = 11
+[box]
+size_um = [30.0, 30.0, 40.0]
+[[particles]]
+material = "clinker"
+count = 50
+radius = { distribution = "uniform", min_um = 2.0, max_um = 3.5 }
+[[particles]]
+material = "quartz"
+count = 5
+radius = { distribution = "uniform", min_um = 3.0, max_um = 4.0 }
+[time]
+duration_s = 0.05
+[output]
+frame_interval_s = 0.0005
+"#;
+
+/// An observer that keeps the archived frames a run hands it; with glimpses, it also asks for
+/// a glimpse as often as there can be one (every run of steps) and counts them.
+pub struct Capture {
+    pub frames: Arc<Mutex<Vec<Arc<Frame>>>>,
+    pub glimpses: Option<Arc<AtomicU64>>,
+}
+
+impl Capture {
+    pub fn frames(frames: Arc<Mutex<Vec<Arc<Frame>>>>) -> Capture {
+        Capture { frames, glimpses: None }
+    }
+}
+
+impl Observer for Capture {
+    fn frame(&mut self, frame: &Arc<Frame>, _: &FrameStats) -> anyhow::Result<()> {
+        self.frames.lock().unwrap().push(frame.clone());
+        Ok(())
+    }
+    fn glimpse_interval(&self) -> Option<Duration> {
+        self.glimpses.as_ref().map(|_| Duration::ZERO)
+    }
+    fn glimpse(&mut self, _: &Arc<Frame>) -> anyhow::Result<()> {
+        if let Some(g) = &self.glimpses {
+            g.fetch_add(1, Ordering::Relaxed);
+        }
+        Ok(())
+    }
+    fn event(&mut self, _: &RunEvent) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
 
 /// Writes `scene.toml` (Table 1 materials plus `body`) and, if given, `start.csv`.
 pub fn write_scene(tag: &str, body: &str, csv: Option<&str>) -> PathBuf {
