@@ -31,13 +31,16 @@ work=recordings/column-study
 mkdir -p "$work"
 column=(--set 'box.size_um=[40.0, 40.0, 250.0]' --set particles.0.count=1037 --set particles.1.count=75
   --set particles.2.count=7 --set neighbours.skin_um=1.0 --set watchdog.max_overlap_over_rmin=0.9)
-adhesive=(--set time.stokes_time_floor_s=2.04e-5 --set time.dt_s= --set time.damping_velocity=half_step)
+# The full run's step (README): Eq 28's for the floor's masses, past the cluster bound that caps
+# the automatic step now, hence given.
+adhesive=(--set time.stokes_time_floor_s=2.04e-5 --set time.dt_s=2.722026596291578e-7 --set time.damping_velocity=half_step)
 plain=(--set time.stokes_time_floor_s=6.53e-4 --set time.dt_s=1.53e-6)
 
 run() { # scene out extra-sets...
   local scene=$1 out=$2
   shift 2
-  [ -s "$out" ] && "$cemdem" info "$out" > /dev/null 2>&1 && return
+  # Done when its recording ends with the run's end (a run stopped midway ends without one).
+  [ -s "$out" ] && "$cemdem" info "$out" 2>/dev/null | grep -q '^ended       finished' && return
   rm -f "$out"
   local t0=$SECONDS
   nice -n 19 "$cemdem" run "$scene" --threads 1 --quiet --out "$out" "${column[@]}" "$@" > "$out.txt"

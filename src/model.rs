@@ -157,6 +157,9 @@ pub struct Model {
     pub damped_limit: DampedLimit,
     /// The time step used [s].
     pub dt: f64,
+    /// What set `dt`: the explicit `time.dt_s`, Eq 28's t_c / c of the critical pair, or the
+    /// close-packed cluster bound that caps the automatic step.
+    pub dt_rule: String,
     /// Tangential mechanics, where the scene has any.
     pub tangential: Option<TangentialLaw>,
     /// The shortest rotational Stokes time I / (8 pi eta R^3) of the scene's particles [s]
@@ -230,6 +233,7 @@ impl Model {
             stokes_time_floor: spec.time.stokes_time_floor_s,
             damping_velocity: spec.time.damping_velocity,
             dt_stable: f64::INFINITY,
+            dt_rule: String::new(),
             critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
             damped_limit: DampedLimit {
                 description: String::new(),
@@ -382,8 +386,29 @@ impl Model {
                     c: model.safety_factor,
                 });
             }
-            Some(dt) => dt,
-            None => model.dt_stable,
+            Some(dt) => {
+                model.dt_rule = "time.dt_s, given".into();
+                dt
+            }
+            // The automatic step keeps a close-packed cluster of the stiffest damped contact
+            // stable too, with the damping velocity in use: one contact is stable up to Eq 28's
+            // step, a dense bed of them can flip below it (300 quartz particles at Eq 28's step
+            // ran away at 0.09 s; at this bound they settle). An explicit step past it is only
+            // warned of (`Model::cluster_warning`), as a worst case.
+            None if model.damped_limit.cluster_step < model.dt_stable => {
+                model.dt_rule = format!(
+                    "the close-packed cluster bound of the stiffest damped contact ({}), below Eq 28's {:.4e} s",
+                    model.damped_limit.description, model.dt_stable
+                );
+                model.damped_limit.cluster_step
+            }
+            None => {
+                model.dt_rule = format!(
+                    "Eq 28: t_c / c with c = {} for {} (t_c = {:.4e} s)",
+                    model.safety_factor, model.critical.description, model.critical.collision_time
+                );
+                model.dt_stable
+            }
         };
         if let Some((limit, who)) = model.rotation_drag_limit() {
             if model.dt > limit && !spec.time.allow_unstable_dt {

@@ -119,7 +119,10 @@ fn rebound_near_the_stability_limit_is_the_schemes_and_is_warned_of() {
         let forces = format!("{NO_BODY_FORCES}\nvan_der_waals = false\ndouble_layer = false");
         let contact = format!("[contact]\nrestitution = {e}");
         let time = format!("safety_factor = {c}\ndamping_velocity = \"{damping_velocity}\"");
-        let path = pair_scene("rebound", r, r, gap, &forces, &contact, &time);
+        // Eq 28's step t_c / c itself: the automatic step would be capped at the close-packed
+        // cluster bound, below the steps this test is about.
+        let eq28 = simulation(&pair_scene("rebound", r, r, gap, &forces, &contact, &time)).1.model.dt_stable;
+        let path = pair_scene("rebound", r, r, gap, &forces, &contact, &format!("{time}\ndt_s = {eq28:e}"));
         let (_, mut sim) = simulation(&path);
         let inter = sim.model.contact(0, 0, r, r).unwrap();
         let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);

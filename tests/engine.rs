@@ -395,8 +395,10 @@ fn overrides_set_and_remove_scene_values_and_name_bad_keys() {
     }
 }
 
-/// Where a damped contact (e = 0.01) sets dt, c = 5 is beyond the integrator's stability
-/// (it needs c >= 9.99): refused with the reason, where it used to blow up mid-run.
+/// Where a damped contact (e = 0.01) sets dt, an explicit step beyond the integrator's
+/// stability is refused with the reason, where it used to blow up mid-run. The automatic step
+/// is capped at the close-packed cluster bound, which is below that limit, whatever c: c = 5
+/// (which needs c >= 9.98 for the contact alone) gives that bound, named as the rule.
 #[test]
 fn a_time_step_beyond_the_damped_contact_stability_is_refused() {
     let paper = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper-reduced.toml");
@@ -404,12 +406,16 @@ fn a_time_step_beyond_the_damped_contact_stability_is_refused() {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         Model::new(&Scene::load_with(&paper, &sets).unwrap())
     };
-    let err = with(&["time.safety_factor=5", "time.dt_s="]).unwrap_err().to_string();
-    assert!(err.contains("paper-reduced.toml: time.safety_factor: dt = "), "{err}");
+    let err = with(&["time.safety_factor=5", "time.dt_s=8.4e-8"]).unwrap_err().to_string();
+    assert!(err.contains("paper-reduced.toml: time.dt_s: dt = 8.4e-8 s"), "{err}");
     assert!(err.contains("stability limit for the damped contact") && err.contains("needs c >= 9.98"), "{err}");
     let err = with(&["time.dt_s=9e-8", "time.safety_factor=4"]).unwrap_err().to_string();
     assert!(err.contains("time.dt_s: dt = 9e-8 s exceeds"), "{err}");
-    assert!(with(&["time.safety_factor=10", "time.dt_s="]).is_ok());
+    for c in ["5", "10"] {
+        let model = with(&[&format!("time.safety_factor={c}"), "time.dt_s="]).unwrap();
+        assert_eq!(model.dt, model.damped_limit.cluster_step, "c = {c}");
+        assert!(model.dt < model.damped_limit.step && model.dt_rule.contains("close-packed cluster bound"), "c = {c}");
+    }
 }
 
 /// A close-packed block of 108 equal spheres held at their adhesive equilibrium overlap (R/4),

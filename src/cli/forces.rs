@@ -134,6 +134,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
             mean_restitution_at_step(omega0 * model.dt, zeta, prediction),
             model.dt
         );
+        println!("scene dt        {:.4e} s, set by {}", model.dt, model.dt_rule);
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));
         if let Some(law) = &model.tangential {

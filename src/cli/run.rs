@@ -258,7 +258,14 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
         }
         std::fs::write(target, data)?;
     }
-    let scene = Scene::load(&dir.join(name))?;
+    let mut scene = Scene::load(&dir.join(name))?;
+    // A resumed run goes on at the step the recording took, whatever rule chose it: the
+    // automatic step's rule may have changed since (the cluster bound's cap).
+    if scene.spec.time.dt_s.is_none()
+        && let Some(dt) = recording.metadata.get("dt_s").and_then(|v| v.parse::<f64>().ok())
+    {
+        scene.spec.time.dt_s = Some(dt);
+    }
     let p = &recording.particles;
     let seeded = (0..p.len())
         .map(|i| Seeded {
@@ -290,6 +297,7 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("mass_scale", m.mass_scale.to_string());
     put("stokes_time_floor_s", m.stokes_time_floor.map_or("none".into(), |t| format!("{t:e}")));
     put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
+    put("dt_rule", m.dt_rule.clone());
     put(
         "damped_contact_limit",
         format!(
