@@ -49,7 +49,9 @@ cemdem=${CEMDEM:-./target/release/cemdem}
 [ -x "$cemdem" ] || cargo build --release
 scene=configs/paper-reduced.toml
 
-# name, then the --set overrides of the option
+# name, then the --set overrides of the option. The steps are Eq 28's for each option's masses,
+# the automatic step when the study ran; the automatic step is now capped at the close-packed
+# cluster bound (about half of these with the predicted damping velocity), so they are given.
 # The reference runs last, the slowest options before it: the others show their results first.
 # c = 5 is not among them: cemdem refuses it (the integrator's stability limit for the damped
 # contacts of e = 0.01 needs c >= 9.99); BENCHMARKS.md gives its four seeds run before that.
@@ -69,14 +71,14 @@ plot=docs/speed-vs-error.png
 common=()
 options=(
   "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
-  "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s="
-  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s="
-  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9"
-  "floor-0.5x|time.stokes_time_floor_s=2.04e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9"
-  "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s= watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
-  "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s= time.safety_factor=20"
-  "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s= adhesion.cutoff_weight_fraction=0.1"
-  "mass-100|time.mass_scale=100 time.dt_s="
+  "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6"
+  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.671241999981062e-7"
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.839736789785047e-7 watchdog.max_overlap_over_rmin=0.9"
+  "floor-0.5x|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9"
+  "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
+  "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s=7.677122600308033e-7 time.safety_factor=20"
+  "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6 adhesion.cutoff_weight_fraction=0.1"
+  "mass-100|time.mass_scale=100 time.dt_s=4.229032548472352e-7"
   "reference|"
 )
 else
