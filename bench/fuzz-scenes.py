@@ -7,7 +7,8 @@ every default for a bounded number of steps, and random pair collisions, each an
 Scenes draw 1-3 materials (Table 1's, or with a random surface potential of either sign,
 permittivity and refractive index, so that the Hamaker constant and the double layer take
 other regimes), an ionic strength of 1-1,000 mol/m^3, radii within 0.5-10 um (uniform or
-log-normal), 10-150 particles in a box that makes a dilute or a dense fill, walls or periodic
+log-normal), 10-150 particles in a box that makes a solid fraction of 0.02, 0.1 or 0.25 at
+most, walls or periodic
 sides, each force term on or off, and in half of them sliding and rolling friction. A scene
 fails when the run aborts (exit 2), panics, or is refused (exit 1): at defaults a scene the
 schema accepts must run.
@@ -74,7 +75,7 @@ def scene(rng, k):
     parts, volume = [], 0.0
     for m in range(materials):
         lo = rng.uniform(0.5, 5.0)
-        hi = rng.uniform(lo, 10.0)
+        hi = rng.uniform(1.2 * lo, 10.0)
         count = rng.randint(10, 150 // materials)
         if rng.random() < 0.5:
             radius = f'{{ distribution = "uniform", min_um = {lo:.3f}, max_um = {hi:.3f} }}'
@@ -82,7 +83,8 @@ def scene(rng, k):
             radius = (f'{{ distribution = "lognormal", median_um = {math.sqrt(lo * hi):.3f}, sigma = {rng.uniform(0.1, 0.8):.3f}, '
                       f'min_um = {lo:.3f}, max_um = {hi:.3f} }}')
         parts.append(f'[[particles]]\nmaterial = "m{m}"\ncount = {count}\nradius = {radius}\n')
-        volume += count * 4 / 3 * math.pi * ((lo + hi) / 2) ** 3
+        # The mean of r^3 over the uniform range: the log-normal's is smaller, so a fill is at most the one drawn.
+        volume += count * 4 / 3 * math.pi * (hi**4 - lo**4) / (4 * (hi - lo))
     fill = rng.choice([0.02, 0.1, 0.25])
     side = max(30.0, (volume / fill / 2.0) ** (1 / 3))
     text = (f'name = "fuzz-{k}"\nseed = {rng.randint(1, 10**6)}\n'
@@ -145,6 +147,7 @@ def main():
     a = ap.parse_args()
     rng = random.Random(a.seed)
     keep = a.keep or tempfile.mkdtemp(prefix="cemdem-fuzz-")
+    os.makedirs(keep, exist_ok=True)
     counts = {}
     work = tempfile.mkdtemp(prefix="cemdem-fuzz-run-")
     for k in range(a.scenes):
@@ -153,6 +156,8 @@ def main():
         open(path, "w").write(text)
         outcome, summary, err = run(a.cemdem, path, ["--steps", str(a.steps)])
         counts["scene " + outcome] = counts.get("scene " + outcome, 0) + 1
+        if outcome == "abort" and summary:
+            err = str(summary.get("end"))
         if outcome != "ok":
             kept = os.path.join(keep, f"scene-{k}.toml")
             open(kept, "w").write(text)
@@ -166,6 +171,8 @@ def main():
         open(path, "w").write(text)
         open(os.path.join(d, "start.csv"), "w").write(csv)
         outcome, summary, err = run(a.cemdem, path, [])
+        if outcome == "abort" and summary:
+            err = str(summary.get("end"))
         if outcome == "ok":
             # In the centre-of-mass frame, whose motion no collision changes: each particle
             # starts at v / 2 towards the other.
