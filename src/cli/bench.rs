@@ -6,7 +6,7 @@ use cemdem::model::Model;
 use cemdem::physics::contact::overlap_history;
 use cemdem::record::mcap_writer::McapRecorder;
 use cemdem::record::rerun_stream::{self, LiveRate, RerunStream, Sink};
-use cemdem::record::rerun_view::{STRONGEST_ADHESION, ViewedRun};
+use cemdem::record::rerun_view::ViewedRun;
 use cemdem::record::{Observer, RunHeader};
 use cemdem::runner;
 use cemdem::scene::Scene;
@@ -371,20 +371,10 @@ fn measure(args: &Args, scene: &Scene, model: Model, mut turn: Option<Turn<'_>>)
     let mut live: Vec<Box<dyn Observer>> = Vec::new();
     let rrd = out.with_extension("rrd");
     if let Some(hz) = args.live_rate.filter(|_| turn.as_ref().is_none_or(|t| t.me == 0)) {
-        let header = RunHeader::new(scene, sim.particles());
-        let mut metadata = header.metadata.clone();
-        if let Some(f) = sim.model.strongest_contact_adhesion(&header.particles) {
-            metadata.insert(STRONGEST_ADHESION.into(), format!("{f:e}"));
-        }
-        let h = &header;
-        let run = ViewedRun::new(
-            &h.scene_name,
-            &h.particles,
-            &h.material_names,
-            h.box_size,
-            &metadata,
-            scene.spec.output.levels,
-        );
+        let h = RunHeader::new(scene, sim.particles());
+        let levels = scene.spec.output.levels;
+        let mut run = ViewedRun::new(&h.scene_name, &h.particles, &h.material_names, h.box_size, &h.metadata, levels);
+        run.adhesion_top = sim.model.strongest_contact_adhesion(&h.particles);
         let rec = rerun_stream::open(&Sink::Rrd(rrd.clone()))?;
         live.push(Box::new(RerunStream::start(rec, run, LiveRate::new(hz)?)?));
     }

@@ -351,13 +351,7 @@ fn relog(args: &Args, sink: &Sink, every: u64) -> Result<ExitCode> {
             }
             let Some(run) = &viewed else { return ControlFlow::Break(()) };
             if (rec.frames - 1) % every == 0 {
-                let stats = cemdem::runner::frame_stats(
-                    &frame,
-                    &rec.particles,
-                    rec.material_names.len(),
-                    rec.box_size,
-                    args.levels,
-                );
+                let stats = run.stats(&frame);
                 if let Err(e) = rerun_view::log_frame(&rec_stream, run, &frame, &stats) {
                     failure = Some(e);
                     return ControlFlow::Break(());

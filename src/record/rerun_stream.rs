@@ -137,13 +137,7 @@ fn log_until_closed(rec: &RecordingStream, run: &ViewedRun, rx: Receiver<Msg>) -
         match msg {
             Msg::Glimpse(f) => {
                 if network_logged.is_none_or(|t| t.elapsed() >= NETWORK_INTERVAL) {
-                    let stats = crate::runner::frame_stats(
-                        &f,
-                        &run.particles,
-                        run.material_names.len(),
-                        run.box_size,
-                        run.levels,
-                    );
+                    let stats = run.stats(&f);
                     rerun_view::log_frame(rec, run, &f, &stats)?;
                     network_logged = Some(Instant::now());
                 } else {

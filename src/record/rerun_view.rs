@@ -111,6 +111,11 @@ impl ViewedRun {
         }
     }
 
+    /// The statistics of `frame`, as the runner computes them for an archived frame.
+    pub fn stats(&self, frame: &Frame) -> FrameStats {
+        crate::runner::frame_stats(frame, &self.particles, self.material_names.len(), self.box_size, self.levels)
+    }
+
     /// The scale's top: the scene's, else the first frame's strongest adhesion (a recording
     /// written before the scene's was kept), else 1 nN.
     fn top(&self, frame: &Frame) -> f64 {
@@ -201,7 +206,8 @@ fn hex(c: [u8; 3]) -> String {
 }
 
 /// The run's description in markdown: name, key parameters and the legend.
-fn description(run: &ViewedRun, top: Option<f64>) -> String {
+fn description(run: &ViewedRun) -> String {
+    let top = run.adhesion_top;
     let m = &run.metadata;
     let get = |k: &str| m.get(k).map_or("-", String::as_str);
     let mut s = format!("# {}\n\n", run.name);
@@ -245,14 +251,13 @@ fn description(run: &ViewedRun, top: Option<f64>) -> String {
 pub fn log_static(rec: &RecordingStream, run: &ViewedRun) -> Result<()> {
     send_layout(rec, run.box_size)?;
     rec.send_recording_name(format!("cemdem: {}", run.name))?;
-    rec.log_static("run", &rerun::TextDocument::from_markdown(description(run, run.adhesion_top)))?;
+    rec.log_static("run", &rerun::TextDocument::from_markdown(description(run)))?;
     let classes = run.material_names.iter().enumerate().map(|(i, n)| {
         let [r, g, b] = MATERIAL_COLOURS[i % MATERIAL_COLOURS.len()];
-        (i as u16, n.clone(), rerun::Rgba32::from_rgb(r, g, b))
+        (i as u16, n.as_str(), rerun::Rgba32::from_rgb(r, g, b))
     });
-    let classes: Vec<_> = classes.collect();
     rec.log_static(WORLD, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    rec.log_static(WORLD, &rerun::AnnotationContext::new(classes.iter().map(|(i, n, c)| (*i, n.as_str(), *c))))?;
+    rec.log_static(WORLD, &rerun::AnnotationContext::new(classes))?;
     let [lx, ly, lz] = run.box_size.map(|x| (x * UM) as f32);
     let line = 0.002 * lx.max(ly).max(lz);
     rec.log_static(
