@@ -13,7 +13,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Steps between watchdog and settling checks.
+/// Steps between the watchdog's checks and the settling test. The overlaps are watched at every
+/// step (`watchdog::OverlapWatch`); a breach is reported at the next check.
 pub const CHECK_EVERY: u64 = 100;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -155,6 +156,9 @@ pub fn run(
         event(EventKind::Warning, warning, sim, archive, live)?;
     }
     let (initial, a, b) = watchdog::largest_overlap(sim);
+    // A pair inserted past the limit is warned of below and may relax: the watch alarms when
+    // an overlap passes the larger of the two.
+    sim.overlaps.limit = scene.spec.watchdog.max_overlap_over_rmin.max(initial);
     // Touching to within 1 % of a radius is how a scene starts pairs in contact; more is a warning.
     if initial > 0.01 {
         event(
@@ -248,7 +252,7 @@ pub fn run(
         steps: sim.step - first_step,
         wall_seconds: started.elapsed().as_secs_f64(),
         final_frame: last,
-        largest_overlap_over_rmin: largest.max(watchdog::largest_overlap(sim).0),
+        largest_overlap_over_rmin: largest.max(sim.overlaps.peak()),
         recording_seconds: recording_seconds.get(),
     })
 }

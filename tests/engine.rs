@@ -496,3 +496,64 @@ fn the_missing_stiffness_error_says_its_reason_once() {
     assert!(!out.status.success() && err.contains("contact.stiffness_n_per_m"), "{err}");
     assert_eq!(err.matches("Eq 26 gives no stiffness").count(), 1, "{err}");
 }
+
+/// The overlap watch sees every step. Two spheres colliding head on at 0.4 m/s (no adhesion,
+/// drag or gravity, restitution 0.9) touch for ten steps (Eq 28), between the runner's
+/// checks every 100 steps: the run reports the peak of every step, and with a limit below it
+/// stops, naming the step where the overlap first passed the limit. Sampled at the checks,
+/// the overlap was zero.
+#[test]
+fn the_overlap_watch_sees_the_peak_between_checks() {
+    use cemdem::engine::watchdog::Alarm;
+    use cemdem::runner::{self, CHECK_EVERY, End};
+    let r = 2e-6;
+    let start = format!(
+        "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
+         2e-5,2e-5,2e-5,{r:e},1,0.2,0,0\n{:e},2e-5,2e-5,{r:e},1,-0.2,0,0\n",
+        2e-5 + 2.0 * r + 5e-9
+    );
+    let path = write_scene(
+        "overlap-watch",
+        "[box]\nsize_um = [40.0, 40.0, 40.0]\n[start]\ncsv = \"start.csv\"\n\
+         [forces]\ngravity = false\ndrag = false\nvan_der_waals = false\ndouble_layer = false\n\
+         [contact]\nstiffness_n_per_m = 1.0\nrestitution = 0.9\n[time]\nduration_s = 1.0\n",
+        Some(&start),
+    );
+    let (mut scene, mut sim) = simulation(&path);
+    let steps = 5 * CHECK_EVERY;
+    let (mut every_step, mut at_checks) = (Vec::new(), 0.0f64);
+    for s in 1..=steps {
+        sim.advance();
+        let ratio = largest_overlap(&sim).0;
+        every_step.push(ratio);
+        if s % CHECK_EVERY == 0 {
+            at_checks = at_checks.max(ratio);
+        }
+    }
+    let peak = every_step.iter().copied().fold(0.0, f64::max);
+    let touching = every_step.iter().filter(|&&x| x > 0.0).count();
+    assert!(peak > 0.02 && at_checks == 0.0, "peak {peak}, at the checks {at_checks}");
+    assert!(touching >= 5 && touching < CHECK_EVERY as usize, "{touching} steps in contact");
+    // The watch scales by 1 / R_min in f32.
+    assert!((sim.overlaps.peak() - peak).abs() <= 1e-7 * peak, "watched {} against {peak}", sim.overlaps.peak());
+
+    let run = |scene: &cemdem::scene::Scene| {
+        let (_, mut sim) = simulation(&path);
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        runner::run(&mut sim, scene, steps, &mut [], &mut [], &stop, &mut |_| {}).unwrap()
+    };
+    let clean = run(&scene);
+    assert_eq!(clean.end, End::Finished);
+    assert!((clean.largest_overlap_over_rmin - peak).abs() <= 1e-7 * peak);
+
+    let limit = 0.5 * peak;
+    scene.spec.watchdog.max_overlap_over_rmin = limit;
+    let first = every_step.iter().position(|&r| r > limit).unwrap() as u64 + 1;
+    match run(&scene).end {
+        End::Alarm(Alarm::Overlap { step, ratio, a, b, .. }) => {
+            assert_eq!((step, a, b), (first, 0, 1));
+            assert_eq!(ratio, every_step[first as usize - 1]);
+        }
+        other => panic!("expected the overlap alarm at step {first}, got {other:?}"),
+    }
+}

@@ -121,7 +121,8 @@ impl PairSink for Slots<'_> {
     }
 }
 
-/// Gives `sink` the force of each pair of `pairs`, in pair order.
+/// Gives `sink` the force of each pair of `pairs`, in pair order; returns the largest overlap
+/// over the smaller radius among them (0 where none touch).
 #[inline(always)]
 fn for_each_pair_force(
     kin: &[Kinematics],
@@ -130,8 +131,8 @@ fn for_each_pair_force(
     domain: &Domain,
     pairs: Range<usize>,
     sink: &mut impl PairSink,
-) {
-    let mut scalar_from = pairs.start;
+) -> f64 {
+    let (mut scalar_from, mut peak) = (pairs.start, 0.0f64);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         scalar_from = pairs.end - pairs.len() % LANES;
@@ -140,26 +141,30 @@ fn for_each_pair_force(
         // built over these particles; checked once here).
         assert!(list.len() >= pairs.end && kin.len() >= list.particles());
         let (m, l, d) = (model, list, domain);
-        unsafe {
+        peak = unsafe {
             match (list.is_adhesive(), list.uniform_contact().is_some()) {
                 (true, true) => avx2::pair_forces::<true, true>(kin, m, l, d, batches, sink),
                 (true, false) => avx2::pair_forces::<true, false>(kin, m, l, d, batches, sink),
                 (false, true) => avx2::pair_forces::<false, true>(kin, m, l, d, batches, sink),
                 (false, false) => avx2::pair_forces::<false, false>(kin, m, l, d, batches, sink),
             }
-        }
+        };
     }
     for k in scalar_from..pairs.end {
-        sink.put(k, pair_force(kin, model, list, domain, k).extend(0.0));
+        let (force, overlap) = pair_force(kin, model, list, domain, k);
+        sink.put(k, force.extend(0.0));
+        peak = peak.max(overlap);
     }
+    peak
 }
 
 /// Force of pair `k` on its first particle [N] (the second gets the opposite), from Eq 14:
 /// the spring-dashpot repulsion k delta + gamma d(delta)/dt in contact, minus the adhesion
-/// (held in contact, the shifted law between contact and cutoff), along the line of centres.
+/// (held in contact, the shifted law between contact and cutoff), along the line of centres;
+/// and the overlap over the smaller radius (negative apart), for the overlap watch.
 /// [`avx2::pair_forces`] does the same operations, in the same order, on four pairs at once.
 #[inline(always)]
-pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domain: &Domain, k: usize) -> DVec3 {
+pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domain: &Domain, k: usize) -> (DVec3, f64) {
     let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
     let p = &list.params;
     let d = domain.separation(a.position(), b.position());
@@ -177,7 +182,7 @@ pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domai
         repulsion = -adhesion_out_of_contact(model, list, k, (a, b), gap);
     }
     let scale = -repulsion * inv_r;
-    DVec3::new(d.x * scale, d.y * scale, d.z * scale)
+    (DVec3::new(d.x * scale, d.y * scale, d.z * scale), -gap * f64::from(p.inverse_smaller_radius[k]))
 }
 
 /// The applied adhesion [N] of pair `k` of particles `a`, `b` at a `gap` [m] between contact
@@ -213,7 +218,8 @@ mod avx2 {
     const PREFETCH_MIN_PARTICLES: usize = 16_384;
 
     /// [`super::pair_force`] on `pairs`, four at a time, each force given to `sink` in pair
-    /// order; `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
+    /// order, and the largest of their overlaps over the smaller radius (0 if none touch);
+    /// `pairs.len()` is a multiple of four. Without `ADHESIVE` the list has no
     /// adhesion, and its adhesion fields are not read; with `UNIFORM` every pair has the
     /// list's one stiffness and damping, which are read once, as is the cutoff where the list
     /// has one for all pairs.
@@ -228,7 +234,7 @@ mod avx2 {
         domain: &Domain,
         pairs: Range<usize>,
         sink: &mut impl PairSink,
-    ) {
+    ) -> f64 {
         debug_assert_eq!(pairs.len() % LANES, 0);
         let kin = kinematics.as_ptr();
         let p = &list.params;
@@ -249,6 +255,8 @@ mod avx2 {
         let params = [&p.stiffness, &p.damping, &p.adhesion_in_contact];
         assert!(list.first.len() >= pairs.end && list.second.len() >= pairs.end);
         assert!(params.iter().all(|v| v.len() >= pairs.end) && p.cutoff.len() >= pairs.end);
+        assert!(p.inverse_smaller_radius.len() >= pairs.end);
+        let mut peak = zero;
         let (first, second) = (list.first.as_ptr(), list.second.as_ptr());
         let ahead_end = if list.particles() >= PREFETCH_MIN_PARTICLES { list.len().saturating_sub(AHEAD) } else { 0 };
         for k in pairs.step_by(LANES) {
@@ -282,6 +290,10 @@ mod avx2 {
             let r2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz));
             let r = _mm256_sqrt_pd(r2);
             let gap = _mm256_sub_pd(r, radius_sum);
+            // SAFETY: as for the parameters below.
+            let overlap = _mm256_mul_pd(_mm256_xor_pd(gap, sign), unsafe { widen(&p.inverse_smaller_radius, k) });
+            // A NaN ratio keeps the peak: the watchdog's finiteness check reports it.
+            peak = _mm256_max_pd(overlap, peak);
             let inv_r = _mm256_div_pd(_mm256_set1_pd(1.0), r);
             let dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, dx), _mm256_mul_pd(uy, dy)), _mm256_mul_pd(uz, dz));
             let approach = _mm256_mul_pd(dot, inv_r);
@@ -316,6 +328,7 @@ mod avx2 {
             // SAFETY: as for this batch; AVX2 is enabled here.
             unsafe { put(k, [dx, dy, dz], inv_r, repulsion, sink) };
         }
+        store(peak).into_iter().fold(0.0, f64::max)
     }
 
     /// Gives `sink` the forces of pairs `k..k + 4`: `repulsion` [N] along the separations
@@ -441,37 +454,43 @@ pub fn on_one_thread(list: &NeighbourList) -> bool {
 
 /// Adds the forces of `pairs` to `state.force`, on this thread, in pair order: after the pairs
 /// before `list.first_start[p]`, the forces of the particles before `p` are whole, since every
-/// pair's first particle comes before its second in memory.
+/// pair's first particle comes before its second in memory. Returns the pairs' largest
+/// overlap over the smaller radius.
 pub fn scatter_pair_forces(
     state: &mut State,
     model: &Model,
     list: &NeighbourList,
     domain: &Domain,
     pairs: Range<usize>,
-) {
+) -> f64 {
     let mut sink = Scatter::new(&mut state.force, list);
-    for_each_pair_force(&state.kinematics, model, list, domain, pairs, &mut sink);
+    for_each_pair_force(&state.kinematics, model, list, domain, pairs, &mut sink)
 }
 
 /// Adds every pair force to `state.force` (which holds each particle's own forces, from
-/// [`super::integrate::KickDrift`]), using `pair_slots` as scratch.
+/// [`super::integrate::KickDrift`]), using `pair_slots` as scratch. Returns the largest
+/// overlap over the smaller radius.
 pub fn add_pair_forces(
     state: &mut State,
     model: &Model,
     list: &NeighbourList,
     domain: &Domain,
     pair_slots: &mut Vec<DVec4>,
-) {
+) -> f64 {
     if on_one_thread(list) {
         return scatter_pair_forces(state, model, list, domain, 0..list.len());
     }
     let kin = &state.kinematics;
     pair_slots.resize(list.len(), DVec4::ZERO);
-    pair_slots.par_chunks_mut(BLOCK).enumerate().for_each(|(c, block)| {
-        let k0 = c * BLOCK;
-        let pairs = k0..k0 + block.len();
-        for_each_pair_force(kin, model, list, domain, pairs, &mut Slots { block, first_pair: k0 });
-    });
+    let peak = pair_slots
+        .par_chunks_mut(BLOCK)
+        .enumerate()
+        .map(|(c, block)| {
+            let k0 = c * BLOCK;
+            let pairs = k0..k0 + block.len();
+            for_each_pair_force(kin, model, list, domain, pairs, &mut Slots { block, first_pair: k0 })
+        })
+        .reduce(|| 0.0, f64::max);
     let slots: &[DVec4] = pair_slots;
     state.force.par_iter_mut().enumerate().with_min_len(2048).for_each(|(i, f)| {
         let mut total = *f;
@@ -481,6 +500,7 @@ pub fn add_pair_forces(
         }
         *f = total;
     });
+    peak
 }
 
 #[cfg(test)]
@@ -489,9 +509,10 @@ mod tests {
     use crate::engine::Simulation;
     use crate::engine::testing::{across_periodic_sides, adhesive_bench_bed};
 
-    /// The vector kernel against the scalar pair force, bit for bit, on the adhesive bench bed
-    /// after some settling (pairs in contact, within the cutoff and beyond it), and again with
-    /// the bed shifted by half a box across periodic sides (the minimum image).
+    /// The vector kernel against the scalar pair force, bit for bit (forces and the largest
+    /// overlap), on the adhesive bench bed after some settling (pairs in contact, within the
+    /// cutoff and beyond it), and again with the bed shifted by half a box across periodic
+    /// sides (the minimum image).
     #[test]
     fn the_vector_kernel_gives_the_bits_of_the_scalar_pair_force() {
         let (scene, model, particles) = adhesive_bench_bed();
@@ -504,15 +525,20 @@ mod tests {
         for (kin, domain) in [(&sim.state.kinematics, &sim.domain), (&shifted, &periodic)] {
             let mut vector = vec![DVec4::ZERO; list.len()];
             let slots = &mut Slots { block: &mut vector, first_pair: 0 };
-            for_each_pair_force(kin, &sim.model, list, domain, 0..list.len(), slots);
+            let peak = for_each_pair_force(kin, &sim.model, list, domain, 0..list.len(), slots);
+            let mut scalar_peak = 0.0f64;
             for (k, v) in vector.iter().enumerate() {
-                let scalar = pair_force(kin, &sim.model, list, domain, k).extend(0.0);
+                let (force, overlap) = pair_force(kin, &sim.model, list, domain, k);
+                scalar_peak = scalar_peak.max(overlap);
+                let scalar = force.extend(0.0);
                 assert_eq!(v.to_array().map(f64::to_bits), scalar.to_array().map(f64::to_bits), "pair {k}");
                 let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
                 let gap = domain.separation(a.position(), b.position()).length() - a.position[3] - b.position[3];
                 touching += (gap < 0.0) as usize;
                 adhesive += (gap >= 0.0 && gap < list.params.cutoff[k]) as usize;
             }
+            assert_eq!(peak.to_bits(), scalar_peak.to_bits());
+            assert!(peak > 0.0);
         }
         assert!(touching > 1000 && adhesive > 100, "{touching} pairs touching, {adhesive} within the cutoff");
     }

@@ -23,6 +23,7 @@ use history::ContactHistory;
 use neighbours::NeighbourList;
 use state::State;
 use std::time::Instant;
+use watchdog::OverlapWatch;
 
 /// Particles of one piece of the fused pass of forces and integration
 /// ([`Simulation::forces_then_next_kick_drift`]): their records (about 200 bytes each) stay in
@@ -46,6 +47,8 @@ pub struct Simulation {
     /// The contacts' histories, in scenes with tangential mechanics.
     pub contact_history: Option<ContactHistory>,
     load_slots: Vec<tangential::PairLoad>,
+    /// The overlaps every force pass saw.
+    pub overlaps: OverlapWatch,
     pub step: u64,
     /// Simulated time [s]; step * dt, kept as a product so that it does not drift.
     pub time: f64,
@@ -65,7 +68,7 @@ impl Simulation {
         if sim.contact_history.is_some() {
             tangential::open_spins(&mut sim.state, &sim.model, &sim.domain, false, false);
         }
-        sim.pair_forces(0.0);
+        sim.pair_forces(0.0, 0);
         Ok(sim)
     }
 
@@ -87,6 +90,7 @@ impl Simulation {
             state,
             pair_slots: Vec::new(),
             load_slots: Vec::new(),
+            overlaps: OverlapWatch::default(),
             step: 0,
             time: 0.0,
             stage_times: StageTimes::default(),
@@ -154,9 +158,9 @@ impl Simulation {
     }
 
     /// Adds the pair forces (and, with tangential mechanics, torques) to the particles' own,
-    /// the displacements growing by `dt_growth` [s].
-    fn pair_forces(&mut self, dt_growth: f64) {
-        match &mut self.contact_history {
+    /// the displacements growing by `dt_growth` [s], at the positions of `step`.
+    fn pair_forces(&mut self, dt_growth: f64, step: u64) {
+        let peak = match &mut self.contact_history {
             None => forces::add_pair_forces(
                 &mut self.state,
                 &self.model,
@@ -173,7 +177,9 @@ impl Simulation {
                 &mut self.load_slots,
                 dt_growth,
             ),
-        }
+        };
+        let at_hand = (&self.state.kinematics[..], &self.state.id[..], &self.neighbours, &self.domain);
+        self.overlaps.see(peak, step, at_hand, 0..self.neighbours.len());
     }
 
     /// [`Simulation::advance_by`] with tangential mechanics: the same stages with the spins'
@@ -192,7 +198,7 @@ impl Simulation {
             }
             let t2 = Instant::now();
             self.stage_times.neighbours += (t2 - t1).as_secs_f64();
-            self.pair_forces(dt);
+            self.pair_forces(dt, self.step + 1);
             self.stage_times.forces += t2.elapsed().as_secs_f64();
             self.step += 1;
             close_previous = true;
@@ -234,13 +240,7 @@ impl Simulation {
                 moved = self.forces_then_next_kick_drift();
             } else {
                 let t2 = Instant::now();
-                forces::add_pair_forces(
-                    &mut self.state,
-                    &self.model,
-                    &self.neighbours,
-                    &self.domain,
-                    &mut self.pair_slots,
-                );
+                self.pair_forces(0.0, self.step + 1);
                 self.stage_times.forces += t2.elapsed().as_secs_f64();
             }
             self.step += 1;
@@ -258,11 +258,13 @@ impl Simulation {
     /// while those are still in cache: on a bed too large for the caches every
     /// particle's records then come from memory once per step instead of twice.
     fn forces_then_next_kick_drift(&mut self) -> (f64, f64) {
-        let Simulation { model, domain, state, neighbours: list, pair_slots, stage_times, .. } = self;
+        let step = self.step + 1;
+        let Simulation { model, domain, state, neighbours: list, pair_slots, stage_times, overlaps, .. } = self;
         let kick_drift = kick_drift(model, domain, list, true);
         if !forces::on_one_thread(list) {
             let t0 = Instant::now();
-            forces::add_pair_forces(state, model, list, domain, pair_slots);
+            let peak = forces::add_pair_forces(state, model, list, domain, pair_slots);
+            overlaps.see(peak, step, (&state.kinematics, &state.id, list, domain), 0..list.len());
             let t1 = Instant::now();
             let moved = kick_drift.all(state);
             stage_times.forces += (t1 - t0).as_secs_f64();
@@ -277,7 +279,8 @@ impl Simulation {
             let target = whole + FUSED_PARTICLES;
             let end = if target < state.len() { list.first_start[target] as usize } else { list.len() };
             let end = (pairs + (end - pairs).next_multiple_of(forces::LANES)).min(list.len());
-            forces::scatter_pair_forces(state, model, list, domain, pairs..end);
+            let peak = forces::scatter_pair_forces(state, model, list, domain, pairs..end);
+            overlaps.see(peak, step, (&state.kinematics, &state.id, list, domain), pairs..end);
             let complete = if end < list.len() { list.first[end] as usize } else { state.len() };
             let t1 = Instant::now();
             moved = integrate::two_largest(moved, kick_drift.range(state, whole..complete));

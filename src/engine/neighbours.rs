@@ -40,6 +40,9 @@ pub struct PairParams {
     pub adhesion_in_contact: Vec<f32>,
     /// F_adh(d_c) [N], subtracted from the law between contact and cutoff; zero without adhesion.
     pub shift: Vec<f64>,
+    /// 1 / min(R_a, R_b) [1/m], rounded to f32: the overlap watch's scale
+    /// (`watchdog::OverlapWatch`).
+    pub inverse_smaller_radius: Vec<f32>,
 }
 
 /// One pair's entries of [`PairParams`].
@@ -50,6 +53,7 @@ struct PairValues {
     damping: f32,
     adhesion_in_contact: f32,
     shift: f64,
+    inverse_smaller_radius: f32,
 }
 
 impl PairParams {
@@ -60,6 +64,7 @@ impl PairParams {
             damping: self.damping[k],
             adhesion_in_contact: self.adhesion_in_contact[k],
             shift: self.shift[k],
+            inverse_smaller_radius: self.inverse_smaller_radius[k],
         }
     }
 
@@ -70,11 +75,15 @@ impl PairParams {
         self.damping.resize(len, 0.0);
         self.adhesion_in_contact.resize(len, 0.0);
         self.shift.resize(len, 0.0);
+        self.inverse_smaller_radius.resize(len, 0.0);
     }
 
     fn bytes(&self) -> usize {
         8 * (self.cutoff.capacity() + self.shift.capacity())
-            + 4 * (self.stiffness.capacity() + self.damping.capacity() + self.adhesion_in_contact.capacity())
+            + 4 * (self.stiffness.capacity()
+                + self.damping.capacity()
+                + self.adhesion_in_contact.capacity()
+                + self.inverse_smaller_radius.capacity())
     }
 }
 
@@ -85,6 +94,7 @@ struct ParamChunk<'a> {
     damping: &'a mut [f32],
     adhesion_in_contact: &'a mut [f32],
     shift: &'a mut [f64],
+    inverse_smaller_radius: &'a mut [f32],
 }
 
 impl ParamChunk<'_> {
@@ -94,6 +104,7 @@ impl ParamChunk<'_> {
         self.damping[j] = v.damping;
         self.adhesion_in_contact[j] = v.adhesion_in_contact;
         self.shift[j] = v.shift;
+        self.inverse_smaller_radius[j] = v.inverse_smaller_radius;
     }
 }
 
@@ -637,15 +648,17 @@ impl NeighbourList {
         let mut params = std::mem::take(&mut self.spare);
         params.resize(self.first.len());
         let (first, second) = (&self.first, &self.second);
-        let PairParams { cutoff, stiffness, damping, adhesion_in_contact, shift } = &mut params;
+        let PairParams { cutoff, stiffness, damping, adhesion_in_contact, shift, inverse_smaller_radius } = &mut params;
         let tasks = cutoff
             .par_chunks_mut(PARAMS_CHUNK)
             .zip(stiffness.par_chunks_mut(PARAMS_CHUNK))
             .zip(damping.par_chunks_mut(PARAMS_CHUNK))
             .zip(adhesion_in_contact.par_chunks_mut(PARAMS_CHUNK))
-            .zip(shift.par_chunks_mut(PARAMS_CHUNK));
-        tasks.enumerate().for_each(|(t, ((((cutoff, stiffness), damping), adhesion_in_contact), shift))| {
-            let mut chunk = ParamChunk { cutoff, stiffness, damping, adhesion_in_contact, shift };
+            .zip(shift.par_chunks_mut(PARAMS_CHUNK))
+            .zip(inverse_smaller_radius.par_chunks_mut(PARAMS_CHUNK));
+        tasks.enumerate().for_each(|(t, (((((cutoff, stiffness), damping), adhesion_in_contact), shift), inverse))| {
+            let mut chunk =
+                ParamChunk { cutoff, stiffness, damping, adhesion_in_contact, shift, inverse_smaller_radius: inverse };
             for j in 0..chunk.cutoff.len() {
                 let k = t * PARAMS_CHUNK + j;
                 let values = match previous.index_of(first[k], second[k]) {
@@ -752,6 +765,7 @@ fn fresh_values(st: &State, model: &Model, a: usize, b: usize) -> PairValues {
         damping: inter.contact.damping as f32,
         adhesion_in_contact: inter.adhesion.map_or(0.0, |l| l.in_contact()) as f32,
         shift: inter.adhesion.map_or(0.0, |l| l.shift()),
+        inverse_smaller_radius: (1.0 / st.radius[a].min(st.radius[b])) as f32,
     }
 }
 

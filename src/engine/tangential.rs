@@ -42,8 +42,8 @@ struct Spins<'a> {
     prediction: f64,
 }
 
-/// The force and torques of pair `k`, and its state after the step (history and what the
-/// resistances gave). The normal force is the central engine's law (`forces::pair_force`):
+/// The force and torques of pair `k`, its overlap over the smaller radius (negative apart),
+/// and its state after the step (history and what the resistances gave). The normal force is the central engine's law (`forces::pair_force`):
 /// spring-dashpot minus the adhesion in contact, the shifted adhesion between contact and
 /// cutoff. In contact the resistances act at the contact point, R - delta/2 from each centre.
 /// `dt_growth` is the step the displacements grow by [s] (0 when forces are evaluated without
@@ -60,7 +60,7 @@ fn pair_load(
     dt_growth: f64,
     k: usize,
     pair: &mut PairState,
-) -> PairLoad {
+) -> (PairLoad, f64) {
     let (ia, ib) = (list.first[k] as usize, list.second[k] as usize);
     let (a, b) = (&kin[ia], &kin[ib]);
     let d = domain.separation(a.position(), b.position());
@@ -68,6 +68,7 @@ fn pair_load(
     let n = d * (1.0 / r);
     let (ra, rb) = (a.radius(), b.radius());
     let gap = r - (ra + rb);
+    let overlap = -gap * f64::from(list.params.inverse_smaller_radius[k]);
     if gap >= 0.0 {
         // Most listed pairs do not touch: a store of the whole state for each would cost more
         // than the rest of their evaluation.
@@ -80,7 +81,7 @@ fn pair_load(
         } else {
             0.0
         };
-        return [attraction * n, DVec3::ZERO, DVec3::ZERO];
+        return ([attraction * n, DVec3::ZERO, DVec3::ZERO], overlap);
     }
     let (kn, gn) = list.contact_law(k);
     let approach = (a.predicted_velocity() - b.predicted_velocity()).dot(n);
@@ -133,11 +134,12 @@ fn pair_load(
         torque_b -= m * n;
         pair.twisting_torque = m;
     }
-    [force, torque_a, torque_b]
+    ([force, torque_a, torque_b], overlap)
 }
 
 /// Adds every pair's force and torques to `state` (which holds each particle's own, from the
 /// opening passes), updating the pairs' histories; `slots` is scratch for the parallel path.
+/// Returns the largest overlap over the smaller radius.
 pub fn add_pair_loads(
     state: &mut State,
     model: &Model,
@@ -146,7 +148,7 @@ pub fn add_pair_loads(
     history: &mut ContactHistory,
     slots: &mut Vec<PairLoad>,
     dt_growth: f64,
-) {
+) -> f64 {
     let law = model.tangential.as_ref().expect("a scene with tangential mechanics");
     let State { kinematics, velocity, force, rotation, .. } = state;
     let rotation = rotation.as_mut().expect("a scene with tangential mechanics has spins");
@@ -155,23 +157,32 @@ pub fn add_pair_loads(
     let pairs = &mut history.pairs;
     assert_eq!(pairs.len(), list.len());
     let kin: &[Kinematics] = kinematics;
+    let mut peak = 0.0f64;
     if super::forces::on_one_thread(list) {
         for (k, pair) in pairs.iter_mut().enumerate() {
-            let [f, ta, tb] = pair_load(kin, &spins, model, law, list, domain, dt_growth, k, pair);
+            let ([f, ta, tb], overlap) = pair_load(kin, &spins, model, law, list, domain, dt_growth, k, pair);
             let (a, b) = (list.first[k] as usize, list.second[k] as usize);
             force[a] += f.extend(0.0);
             force[b] -= f.extend(0.0);
             torque[a] += ta;
             torque[b] += tb;
+            peak = peak.max(overlap);
         }
-        return;
+        return peak;
     }
     slots.resize(list.len(), [DVec3::ZERO; 3]);
-    slots.par_chunks_mut(BLOCK).zip(pairs.par_chunks_mut(BLOCK)).enumerate().for_each(|(c, (block, states))| {
-        for (j, (slot, pair)) in block.iter_mut().zip(states).enumerate() {
-            *slot = pair_load(kin, &spins, model, law, list, domain, dt_growth, c * BLOCK + j, pair);
-        }
-    });
+    let blocks = slots.par_chunks_mut(BLOCK).zip(pairs.par_chunks_mut(BLOCK)).enumerate();
+    peak = blocks
+        .map(|(c, (block, states))| {
+            let mut peak = 0.0f64;
+            for (j, (slot, pair)) in block.iter_mut().zip(states).enumerate() {
+                let overlap;
+                (*slot, overlap) = pair_load(kin, &spins, model, law, list, domain, dt_growth, c * BLOCK + j, pair);
+                peak = peak.max(overlap);
+            }
+            peak
+        })
+        .reduce(|| 0.0, f64::max);
     let slots: &[PairLoad] = slots;
     force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(2048).for_each(|(i, (f, t))| {
         let (mut total, mut turn) = (*f, *t);
@@ -187,6 +198,7 @@ pub fn add_pair_loads(
         }
         (*f, *t) = (total, turn);
     });
+    peak
 }
 
 /// The spins' opening pass, after the translational one (`integrate::KickDrift`) has moved

@@ -1,7 +1,16 @@
 //! Checks that stop a run going wrong, with the step, the particles and the likely cause.
+//!
+//! The overlaps are watched at every step: each force pass has them at hand and keeps their
+//! largest ratio to the pair's smaller radius ([`OverlapWatch`]), at the cost of a multiply
+//! and a maximum per four pairs in the vector kernel. A collision lasts a few tens of steps, and a check every hundred
+//! steps missed the peak of most of them.
 
 use super::Simulation;
+use super::domain::Domain;
+use super::neighbours::NeighbourList;
+use super::state::Kinematics;
 use crate::scene::schema::WatchdogSpec;
+use std::ops::Range;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Alarm {
@@ -19,9 +28,74 @@ pub enum Alarm {
     Speed { step: u64, id: u32, speed: f64, limit: f64 },
 }
 
-/// Checks the state now. Returns the largest overlap over R_min, or the first alarm in
-/// particle order.
+/// The first overlap past the limit: the step whose positions had it, and the pair by ids.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Breach {
+    pub step: u64,
+    pub a: u32,
+    pub b: u32,
+    pub ratio: f64,
+}
+
+/// What the force passes saw of the overlaps: the largest overlap over the pair's smaller
+/// radius since the simulation began, and the first breach of `limit`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverlapWatch {
+    /// The ratio past which a pass finds the pair and keeps it as the breach; infinite (no
+    /// breach) until a run sets its watchdog's.
+    pub limit: f64,
+    peak: f64,
+    breach: Option<Breach>,
+}
+
+impl Default for OverlapWatch {
+    fn default() -> Self {
+        OverlapWatch { limit: f64::INFINITY, peak: 0.0, breach: None }
+    }
+}
+
+impl OverlapWatch {
+    /// The largest overlap over R_min any force pass saw, to 6e-8 relative: it is the overlap
+    /// times the pair's 1 / R_min rounded to f32 (in f64 the array cost the bench bed a tenth
+    /// of its speed; BENCHMARKS.md, "Exact extremes"). A breach is found exactly.
+    pub fn peak(&self) -> f64 {
+        self.peak
+    }
+
+    pub fn breach(&self) -> Option<Breach> {
+        self.breach
+    }
+
+    /// Takes the largest ratio `peak` of a force pass over `pairs` at `step`, before any of
+    /// their particles moved on: past the limit, and first, the pass's worst pair is found
+    /// and kept if its exact ratio is past the limit too.
+    pub fn see(
+        &mut self,
+        peak: f64,
+        step: u64,
+        (kin, ids, list, domain): (&[Kinematics], &[u32], &NeighbourList, &Domain),
+        pairs: Range<usize>,
+    ) {
+        self.peak = self.peak.max(peak);
+        if peak > self.limit && self.breach.is_none() {
+            let (ratio, k) = worst_pair(kin, list, domain, pairs);
+            if ratio > self.limit {
+                let (a, b) = (ids[list.first[k] as usize], ids[list.second[k] as usize]);
+                self.breach = Some(Breach { step, a: a.min(b), b: a.max(b), ratio });
+            }
+        }
+    }
+}
+
+/// Checks the state now, and the breach the force passes kept since the start. Returns the
+/// largest overlap over R_min of every step so far, or the first alarm: the breach, else in
+/// particle order. A simulation stepped without a limit for its watch (tests, tools) has its
+/// overlaps checked now against the scene's.
 pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<f64, Alarm> {
+    let watch = &sim.overlaps;
+    if let Some(Breach { step, a, b, ratio }) = watch.breach() {
+        return Err(Alarm::Overlap { step, a, b, ratio, limit: watch.limit });
+    }
     let st = &sim.state;
     for i in 0..st.len() {
         let (p, v) = (st.position(i), st.velocity[i]);
@@ -33,23 +107,36 @@ pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<f64, Alarm> {
             return Err(Alarm::Speed { step: sim.step, id: st.id[i], speed, limit: spec.max_speed_m_per_s });
         }
     }
-    let (ratio, a, b) = largest_overlap(sim);
-    if ratio > spec.max_overlap_over_rmin {
-        return Err(Alarm::Overlap { step: sim.step, a, b, ratio, limit: spec.max_overlap_over_rmin });
+    if watch.limit.is_infinite() {
+        let (ratio, a, b) = largest_overlap(sim);
+        let limit = spec.max_overlap_over_rmin;
+        if ratio > limit {
+            return Err(Alarm::Overlap { step: sim.step, a, b, ratio, limit });
+        }
     }
-    Ok(ratio)
+    Ok(watch.peak())
 }
 
-/// Largest overlap divided by the smaller radius of its pair, and the pair's ids.
+/// Largest overlap divided by the smaller radius of its pair now, and the pair's ids.
 pub fn largest_overlap(sim: &Simulation) -> (f64, u32, u32) {
     let (st, list) = (&sim.state, &sim.neighbours);
-    let mut worst = (0.0, 0, 0);
-    for k in 0..list.len() {
-        let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-        let gap = sim.domain.separation(st.position(a), st.position(b)).length() - st.radius[a] - st.radius[b];
-        let ratio = -gap / st.radius[a].min(st.radius[b]);
+    let (ratio, k) = worst_pair(&st.kinematics, list, &sim.domain, 0..list.len());
+    if ratio <= 0.0 {
+        return (0.0, 0, 0);
+    }
+    let (a, b) = (st.id[list.first[k] as usize], st.id[list.second[k] as usize]);
+    (ratio, a.min(b), a.max(b))
+}
+
+/// The largest overlap over the smaller radius among `pairs` (0 where none touch), and its pair.
+fn worst_pair(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, pairs: Range<usize>) -> (f64, usize) {
+    let mut worst = (0.0, pairs.start);
+    for k in pairs {
+        let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
+        let gap = domain.separation(a.position(), b.position()).length() - a.radius() - b.radius();
+        let ratio = -gap / a.radius().min(b.radius());
         if ratio > worst.0 {
-            worst = (ratio, st.id[a], st.id[b]);
+            worst = (ratio, k);
         }
     }
     worst
