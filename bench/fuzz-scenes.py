@@ -17,7 +17,11 @@ Collisions put two particles (random materials, radii 0.5-10 um) 0.3 um apart wi
 approach speed of 1e-3 to 1 m/s (log-uniform) and no gravity or drag, and run until they
 have met (and parted, or stuck); a collision fails when it ends with more than 1.01 times the
 kinetic energy it began with in the centre-of-mass frame (both particles start outside every
-cutoff, so no potential energy is released), or when the run fails.
+cutoff, so no potential energy is released), or when the run fails. Their watchdog allows
+overlaps up to 0.9 R_min: the contact's Eq 26 spring is soft, and near 1 m/s the model itself
+presses some pairs deep (a damped spring-dashpot with the adhesion held in contact peaks at
+0.51 and 0.76 R_min for two of the campaign's collisions, at 0.85 and 0.72 m/s), which a
+scene's watchdog rightly stops at its default 0.75; the campaign tests the energy.
 
 Needs a release build (cargo build --release).
 """
@@ -86,7 +90,10 @@ def scene(rng, k):
         # The mean of r^3 over the uniform range: the log-normal's is smaller, so a fill is at most the one drawn.
         volume += count * 4 / 3 * math.pi * (hi**4 - lo**4) / (4 * (hi - lo))
     fill = rng.choice([0.02, 0.1, 0.25])
-    side = max(30.0, (volume / fill / 2.0) ** (1 / 3))
+    # Random insertion jams where the largest sphere is not small against the box: at least
+    # four of its diameters across (seed 5's scene 407 was refused, 1.8 across).
+    largest = max(float(p.split("max_um = ")[1].split()[0]) for p in parts)
+    side = max(30.0, 8.0 * largest, (volume / fill / 2.0) ** (1 / 3))
     text = (f'name = "fuzz-{k}"\nseed = {rng.randint(1, 10**6)}\n'
             + FLUID.format(ionic=10 ** rng.uniform(0, 3))
             + "".join(material(rng, m)[1] for m in range(materials))
@@ -113,7 +120,7 @@ def collision(rng, k):
             + m1 + m2
             + f"[box]\nsize_um = [{side:.1f}, {side:.1f}, {side:.1f}]\n[start]\ncsv = \"start.csv\"\n"
             + forces(rng, body=False) + friction(rng)
-            + f"[time]\nduration_s = {until:e}\n[output]\nframe_interval_s = {until:e}\n[watchdog]\nmax_speed_m_per_s = 100.0\n")
+            + f"[time]\nduration_s = {until:e}\n[output]\nframe_interval_s = {until:e}\n[watchdog]\nmax_speed_m_per_s = 100.0\nmax_overlap_over_rmin = 0.9\n")
     mass = lambda rho, r: rho * 4 / 3 * math.pi * (r * 1e-6) ** 3
     return text, csv, (mass(rho1, r1), mass(rho2, r2), v)
 

@@ -8,7 +8,7 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
-use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum};
+use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum, steepest_wall};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
 use crate::physics::friction::{
@@ -25,6 +25,15 @@ use std::f64::consts::PI;
 const STANDARD_GRAVITY: f64 = 9.81;
 /// Radii sampled per material between its bounds when scanning pairs for dt and cutoff.
 const RADIUS_SAMPLES: usize = 9;
+/// Radians of a wall's oscillation, sqrt(k_wall / m_eff), per time step at c = 10, over ten:
+/// the wall's time scale is this times sqrt(m_eff / k_wall), divided by c like t_c. A pair
+/// crosses a wall (the double layer's repulsion as it climbs towards contact) in a fraction
+/// of a period; it dwells in a well or a contact for many. Velocity Verlet bouncing off an
+/// exponential wall gains 0.2 % of its energy at most (over entrance phases) at one radian per
+/// step, 6 % at 1.4 and 50 % at 1.8, which the fuzz campaign found as a collision of two
+/// double-layer-only particles rebounding with 1.51 times their kinetic energy (BENCHMARKS.md,
+/// "Reliability"). A well's half period at c = 10 is 0.31 radians per step.
+pub const WALL_TIME_SCALE: f64 = 10.0;
 /// Largest difference between the restitution the integrator gives the stiffest contact and
 /// the one asked for before a run warns [-].
 pub const REBOUND_TOLERANCE: f64 = 0.05;
@@ -116,10 +125,19 @@ impl Interaction {
         Some((gap, k, PI * (self.effective_mass / k).sqrt()))
     }
 
-    /// The shortest time scale of the pair [s]: the collision time (Eq 24) or the well's half period.
+    /// The steepest wall between contact and cutoff, if the double layer makes one: (gap [m],
+    /// stiffness [N/m], time scale [`WALL_TIME_SCALE`] sqrt(m_eff / k) [s], which Eq 28's c divides as it does t_c).
+    pub fn wall(&self) -> Option<(f64, f64, f64)> {
+        let (gap, k) = self.adhesion.and_then(|a| steepest_wall(&a.bare, a.cutoff))?;
+        Some((gap, k, WALL_TIME_SCALE * (self.effective_mass / k).sqrt()))
+    }
+
+    /// The shortest time scale of the pair [s]: the collision time (Eq 24), the well's half
+    /// period or the wall's time scale.
     pub fn time_scale(&self) -> f64 {
         let tc = self.contact.collision_time(self.effective_mass);
-        self.well().map_or(tc, |w| tc.min(w.2))
+        let tc = self.well().map_or(tc, |w| tc.min(w.2));
+        self.wall().map_or(tc, |w| tc.min(w.2))
     }
 }
 
@@ -329,6 +347,17 @@ impl Model {
                                 model.critical = CriticalPair {
                                     description: format!(
                                         "{pair_name} in the well at {:.3} nm (k = {k:.3e} N/m)",
+                                        gap * 1e9
+                                    ),
+                                    collision_time: tw,
+                                };
+                            }
+                        }
+                        if let Some((gap, k, tw)) = c.wall() {
+                            if tw < model.critical.collision_time {
+                                model.critical = CriticalPair {
+                                    description: format!(
+                                        "{pair_name} on the double-layer wall at {:.3} nm (k = {k:.3e} N/m)",
                                         gap * 1e9
                                     ),
                                     collision_time: tw,
@@ -547,7 +576,8 @@ impl Model {
         let m_eff = effective_mass(self.inertial_mass(mi, ri), self.inertial_mass(mj, rj));
         let adhesion =
             self.terms.any().then(|| Adhesion::new(self.surface_forces(mi, mj, ri, rj), self.cutoff(mi, mj)));
-        Ok(Interaction { adhesion, contact: self.rules.contact(pair, ri, rj, m_eff)?, effective_mass: m_eff })
+        let contact = self.rules.contact(pair, ri, rj, m_eff, self.terms)?;
+        Ok(Interaction { adhesion, contact, effective_mass: m_eff })
     }
 
     /// The bare surface forces the scene applies (Eq 12) between particles of materials `mi`,
@@ -592,7 +622,7 @@ impl Model {
     /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
     /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
     pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {
-        self.rules.contact(self.pair(m, m), r, r, self.inertial_mass(m, r))
+        self.rules.contact(self.pair(m, m), r, r, self.inertial_mass(m, r), self.terms)
     }
 }
 

@@ -92,3 +92,121 @@ duration_s = 0.12
     let rule = info["metadata"]["dt_rule"].as_str().unwrap();
     assert!(rule.starts_with("the close-packed cluster bound"), "{rule}");
 }
+
+const FUZZ_FLUID: &str = "[fluid]\ntemperature_k = 293.15\npermittivity = 60.35\nrefractive_index = 1.34\n\
+     uv_frequency_hz = 3.0e15\nviscosity_pa_s = 1.0e-3\ndensity_kg_per_m3 = 1000.0\n";
+
+/// `scene` (with `seed`, the fluid at `ionic` mol/m^3) and `csv` in a folder of their own,
+/// run at its defaults for `steps` steps (all if none): the run's JSON summary and the
+/// recording.
+fn run_fuzz_case(
+    tag: &str,
+    (seed, ionic): (u64, f64),
+    scene: &str,
+    csv: Option<&str>,
+    steps: Option<u64>,
+) -> (serde_json::Value, String) {
+    let dir = common::temp_dir(tag);
+    let body = format!("name = \"{tag}\"\nseed = {seed}\n{FUZZ_FLUID}ionic_strength_mol_per_m3 = {ionic}\n{scene}");
+    std::fs::write(dir.join("scene.toml"), body).unwrap();
+    if let Some(csv) = csv {
+        std::fs::write(dir.join("start.csv"), csv).unwrap();
+    }
+    let (path, out) = (dir.join("scene.toml"), dir.join("run.mcap"));
+    let steps = steps.map(|s| s.to_string());
+    let mut args = vec!["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--json"];
+    if let Some(s) = &steps {
+        args.extend(["--steps", s]);
+    }
+    let run = common::cemdem(&args);
+    assert!(run.status.success(), "{tag}: {}", String::from_utf8_lossy(&run.stderr));
+    (serde_json::from_slice(&run.stdout).unwrap(), out.to_str().unwrap().to_string())
+}
+
+/// The fuzz campaign's collision 527 (seed 1): two clinker-like spheres with the double layer
+/// alone, repulsive all the way to contact, meet at 4.0e-3 m/s without drag. The steep wall
+/// the double layer makes at contact (k = 28 N/m against the contact's 0.08) was crossed in
+/// about two radians of its oscillation per step, and the pair rebounded with 1.51 times the
+/// kinetic energy it came with. The automatic step now resolves the wall, and says so.
+#[test]
+fn a_collision_on_the_double_layer_wall_creates_no_energy() {
+    let scene = r#"[[material]]
+name = "m0"
+density_kg_per_m3 = 3267.0
+surface_potential_v = 0.049
+permittivity = 3.8
+refractive_index = 1.68
+[[material]]
+name = "m1"
+density_kg_per_m3 = 3267.0
+surface_potential_v = 0.04921041893467139
+permittivity = 5.226318238182126
+refractive_index = 1.598044492324763
+[box]
+size_um = [71.1, 71.1, 71.1]
+[start]
+csv = "start.csv"
+[forces]
+gravity = false
+drag = false
+van_der_waals = false
+double_layer = true
+[contact]
+sliding_friction = 0.3
+rolling_friction = 0.1
+[time]
+duration_s = 3.190513e-04
+[output]
+frame_interval_s = 3.190513e-04
+"#;
+    let (r1, r2, v) = (6.560841e-06, 8.726191e-06, 2.006345e-03);
+    let csv = format!(
+        "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
+         2.778055e-05,3.557406e-05,3.557406e-05,{r1:e},1,{v:e},0,0\n4.336758e-05,3.557406e-05,3.557406e-05,{r2:e},2,{:e},0,0\n",
+        -v
+    );
+    let (summary, recording) = run_fuzz_case("double-layer-wall", (1, 212.70625675697596), scene, Some(&csv), None);
+    assert_eq!(summary["end"], "finished", "{summary}");
+    let mass = |r: f64| 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let (m1, m2) = (mass(r1), mass(r2));
+    let before = 0.5 * (m1 + m2) * v * v;
+    let centre_of_mass = 0.5 * (m1 + m2) * ((m1 - m2) / (m1 + m2) * v).powi(2);
+    let ratio = (summary["kinetic_energy_j"].as_f64().unwrap() - centre_of_mass) / (before - centre_of_mass);
+    assert!(ratio < 1.01, "the pair leaves with {ratio} times its kinetic energy");
+    assert!(ratio > 0.5, "the double layer alone is conservative and the pair parts: {ratio}");
+    let info = common::cemdem(&["info", &recording, "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let rule = info["metadata"]["dt_rule"].as_str().unwrap();
+    assert!(rule.contains("on the double-layer wall"), "{rule}");
+}
+
+/// The fuzz campaign's scene 504 (seed 1): 19 spheres of a clinker-like material settling
+/// under van der Waals without the double layer. The stiffness came from the full law, which
+/// the double layer weakens, so the applied attraction held contacts at 0.44 R_min, and an
+/// impact pressed one to the watchdog's 0.5 at step 7,674. The applied attraction sets the
+/// stiffness now (Eq 26's R_min / 4).
+#[test]
+fn a_van_der_waals_bed_without_the_double_layer_rests_at_a_quarter_radius() {
+    let scene = r#"[[material]]
+name = "m0"
+density_kg_per_m3 = 3267.0
+surface_potential_v = 0.07666571779067725
+permittivity = 4.506419780312841
+refractive_index = 1.416239059226373
+[box]
+size_um = [70.5, 70.5, 141.1]
+[[particles]]
+material = "m0"
+count = 19
+radius = { distribution = "lognormal", median_um = 5.500, sigma = 0.678, min_um = 4.716, max_um = 6.414 }
+[forces]
+drag = false
+double_layer = false
+[time]
+duration_s = 1.0
+"#;
+    let (summary, _) = run_fuzz_case("van-der-waals-only", (813510, 26.010302164006355), scene, None, Some(20_000));
+    assert_eq!(summary["end"], "finished", "{summary}");
+    let overlap = summary["max_overlap_over_rmin"].as_f64().unwrap();
+    assert!(overlap < 0.3, "largest overlap {overlap} R_min");
+}

@@ -1,7 +1,7 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
-use cemdem::model::Model;
+use cemdem::model::{Model, WALL_TIME_SCALE};
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
 use cemdem::physics::drag::stokes_coefficient;
@@ -112,6 +112,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
         );
         if let Some((gap, k, tw)) = inter.well() {
             println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
+        }
+        if let Some((gap, k, tw)) = inter.wall() {
+            println!(
+                "steepest wall   at {:.4} nm, k = {k:.4e} N/m, time scale {tw:.4e} s ({WALL_TIME_SCALE} sqrt(m_eff / k))",
+                gap / NM
+            );
         }
         println!(
             "dt stable       {:.4e} s (shortest time scale / c, c = {})",

@@ -147,6 +147,39 @@ pub fn secondary_minimum(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64
     best
 }
 
+/// The steepest wall of the law between contact and `max_gap`: where the net force pushes the
+/// surfaces apart the harder the closer they come (the double layer), it acts on an
+/// approaching pair as a spring of stiffness dF_adh/dd > 0. Returns (gap [m], stiffness
+/// [N/m]) of the largest such slope, from the slope at 160 gaps per decade between 1e-12 m
+/// and `max_gap` refined by a golden-section search, or `None` where the law has no wall.
+pub fn steepest_wall(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64)> {
+    let slope = |d: f64| {
+        let h = d * 1e-4;
+        (bare.adhesion(d + h) - bare.adhesion(d - h)) / (2.0 * h)
+    };
+    let step = 10f64.powf(1.0 / 160.0);
+    let mut best = (0.0, 0.0);
+    let mut d = 1e-12;
+    while d < max_gap {
+        let s = slope(d);
+        if s > best.1 {
+            best = (d, s);
+        }
+        d *= step;
+    }
+    if best.1 <= 0.0 {
+        return None;
+    }
+    let (mut lo, mut hi) = (best.0 / step, (best.0 * step).min(max_gap));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if slope(a) > slope(b) { hi = b } else { lo = a }
+    }
+    let d = 0.5 * (lo + hi);
+    Some(if slope(d) > best.1 { (d, slope(d)) } else { best })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -242,6 +275,23 @@ mod tests {
         assert!(stiffness > 0.0);
         let vdw_only = SurfaceForces { double_layer: None, ..law };
         assert_eq!(secondary_minimum(&vdw_only, 100e-9), None);
+    }
+
+    /// The double layer alone is an exponential wall, F = F0 exp(-kappa d) (Eq 8 at large
+    /// Debye parameter), steepest at contact, kappa F0; van der Waals alone has none.
+    #[test]
+    fn the_double_layer_alone_is_a_wall_steepest_at_contact() {
+        let law = bare(0, 0, 1e-6, 1e-6);
+        let dl_only = SurfaceForces { van_der_waals: None, ..law };
+        let (gap, k) = steepest_wall(&dl_only, 100e-9).expect("a wall");
+        let dl = dl_only.double_layer.unwrap();
+        assert!(gap < 1e-11, "steepest at {gap:e} m");
+        // The scan starts at 1e-12 m, where the slope is kappa F0 exp(-kappa 1e-12).
+        assert_relative_eq!(k, dl.kappa * dl_only.adhesion(0.0).abs(), max_relative = 5e-3);
+        assert_eq!(steepest_wall(&SurfaceForces { double_layer: None, ..law }, 100e-9), None);
+        // With both terms the wall is the barrier's, at least as steep as the well it ends in.
+        let (_, well) = secondary_minimum(&law, 100e-9).unwrap();
+        assert!(steepest_wall(&law, 100e-9).unwrap().1 >= well);
     }
 
     #[test]

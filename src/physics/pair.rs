@@ -71,7 +71,12 @@ pub enum StiffnessRule {
     /// whichever terms the scene applies: a run without adhesion keeps the stiffness of the
     /// run with it and differs only in the force (PHYSICS.md item 10). Where F_adh(0) <= 0
     /// (double layer stronger than van der Waals at contact), van der Waals alone sets it:
-    /// k = 4 F_vdW(0) / R_min, the stiffness the attraction alone would need.
+    /// k = 4 F_vdW(0) / R_min, the stiffness the attraction alone would need. Where the
+    /// scene applies more attraction at contact than the full law has (van der Waals without
+    /// the double layer), that attraction sets it, so that no applied adhesion holds a
+    /// contact deeper than Eq 25's R_min / 4: with the full law's stiffness such a scene
+    /// rested at up to 0.44 R_min and its impacts passed the watchdog's 0.5 (the fuzz
+    /// campaign, BENCHMARKS.md).
     QuarterRadiusOverlap,
     /// One stiffness k [N/m] for every contact.
     Constant(f64),
@@ -104,15 +109,24 @@ pub struct NoStiffness {
 }
 
 impl ContactRules {
-    /// The spring-dashpot between particles of radii `r1`, `r2` [m] and effective mass `m_eff` [kg].
-    pub fn contact(&self, pair: &MaterialPair, r1: f64, r2: f64, m_eff: f64) -> Result<SpringDashpot, NoStiffness> {
+    /// The spring-dashpot between particles of radii `r1`, `r2` [m] and effective mass `m_eff`
+    /// [kg], in a scene that applies the surface forces `applied`.
+    pub fn contact(
+        &self,
+        pair: &MaterialPair,
+        r1: f64,
+        r2: f64,
+        m_eff: f64,
+        applied: SurfaceTerms,
+    ) -> Result<SpringDashpot, NoStiffness> {
         let stiffness = match self.stiffness {
             StiffnessRule::Constant(k) => k,
             StiffnessRule::QuarterRadiusOverlap => {
                 let r_min = r1.min(r2);
                 let full = pair.surface_forces(r1, r2, SurfaceTerms::ALL).adhesion(0.0);
                 let vdw = pair.surface_forces(r1, r2, SurfaceTerms { van_der_waals: true, double_layer: false });
-                let at_contact = if full > 0.0 { full } else { vdw.adhesion(0.0) };
+                let own = if full > 0.0 { full } else { vdw.adhesion(0.0) };
+                let at_contact = own.max(pair.surface_forces(r1, r2, applied).adhesion(0.0));
                 if at_contact <= 0.0 {
                     return Err(NoStiffness { r1, r2, hamaker: pair.hamaker });
                 }
@@ -140,7 +154,7 @@ mod tests {
         let pair = MaterialPair::new(&m[0], &m[0], &fluid);
         let rules =
             ContactRules { stiffness: StiffnessRule::QuarterRadiusOverlap, damping: DampingRule::Restitution(0.01) };
-        let c = rules.contact(&pair, 0.811e-6, 0.811e-6, 1e-15).unwrap();
+        let c = rules.contact(&pair, 0.811e-6, 0.811e-6, 1e-15, SurfaceTerms::ALL).unwrap();
         assert_relative_eq!(c.stiffness, 0.080, max_relative = 0.05);
     }
 
@@ -161,9 +175,29 @@ mod tests {
         assert!(pair.surface_forces(1e-6, 1e-6, SurfaceTerms::ALL).adhesion(0.0) < 0.0);
         let rules =
             ContactRules { stiffness: StiffnessRule::QuarterRadiusOverlap, damping: DampingRule::Restitution(0.5) };
-        let k = rules.contact(&pair, 1e-6, 1e-6, 1e-15).unwrap().stiffness;
+        let k = rules.contact(&pair, 1e-6, 1e-6, 1e-15, SurfaceTerms::ALL).unwrap().stiffness;
         let vdw =
             pair.surface_forces(1e-6, 1e-6, SurfaceTerms { van_der_waals: true, double_layer: false }).adhesion(0.0);
         assert_relative_eq!(k, 4.0 * vdw / 1e-6, max_relative = 1e-12);
+    }
+
+    /// Van der Waals without the double layer pulls harder at contact than the full law: its
+    /// own attraction sets the stiffness, and the adhesive overlap is R_min / 4 (Eq 25). With
+    /// both terms, or none, the full law's stiffness stays, bit for bit.
+    #[test]
+    fn van_der_waals_alone_is_held_at_a_quarter_radius() {
+        let (m, fluid) = table1();
+        let pair = MaterialPair::new(&m[0], &m[0], &fluid);
+        let rules =
+            ContactRules { stiffness: StiffnessRule::QuarterRadiusOverlap, damping: DampingRule::Restitution(0.01) };
+        let (r1, r2) = (4.7e-6, 6.0e-6);
+        let vdw_only = SurfaceTerms { van_der_waals: true, double_layer: false };
+        let k = rules.contact(&pair, r1, r2, 1e-13, vdw_only).unwrap().stiffness;
+        assert_relative_eq!(pair.surface_forces(r1, r2, vdw_only).adhesion(0.0) / k, r1 / 4.0, max_relative = 1e-12);
+        let full = rules.contact(&pair, r1, r2, 1e-13, SurfaceTerms::ALL).unwrap().stiffness;
+        assert!(k > 1.2 * full, "{k} against {full} N/m");
+        for terms in [SurfaceTerms::NONE, SurfaceTerms { van_der_waals: false, double_layer: true }] {
+            assert_eq!(rules.contact(&pair, r1, r2, 1e-13, terms).unwrap().stiffness.to_bits(), full.to_bits());
+        }
     }
 }

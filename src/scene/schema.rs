@@ -295,7 +295,13 @@ pub struct SettleSpec {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WatchdogSpec {
-    /// Stop when an overlap exceeds this fraction of the pair's smaller radius.
+    /// Stop when an overlap exceeds this fraction of the pair's smaller radius [ratio],
+    /// checked at every step. Default 0.75: the model's own resting states pass 0.5 where a
+    /// small sphere is wedged between two large ones that attract each other (the fuzz
+    /// campaign's scene 732 of seed 4 crept to 0.60 over a thousand steps, whatever the step),
+    /// while a contact blown up by too large a step passes any such limit within a few steps,
+    /// and its speed the speed limit. Dense adhesive beds reach 0.9 (configs/paper.toml's
+    /// command in the README sets it).
     pub max_overlap_over_rmin: f64,
     /// Stop when any particle moves faster than this [m/s].
     pub max_speed_m_per_s: f64,
@@ -303,6 +309,6 @@ pub struct WatchdogSpec {
 
 impl Default for WatchdogSpec {
     fn default() -> Self {
-        WatchdogSpec { max_overlap_over_rmin: 0.5, max_speed_m_per_s: 1.0 }
+        WatchdogSpec { max_overlap_over_rmin: 0.75, max_speed_m_per_s: 1.0 }
     }
 }
