@@ -210,3 +210,43 @@ duration_s = 1.0
     let overlap = summary["max_overlap_over_rmin"].as_f64().unwrap();
     assert!(overlap < 0.3, "largest overlap {overlap} R_min");
 }
+
+/// Issue 25's collision: two clinker-like spheres whose surface potential (0.2 V) makes the
+/// adhesion repulsive at contact (F_adh(0) < 0, the van der Waals fallback stiffness), meeting
+/// at 5e-2 m/s each without drag, from 0.3 um apart. At Eq 28's step they left with 3.5 times
+/// their kinetic energy: they cross the double layer's wall (k = 300 N/m, 0.1 nm deep) within
+/// a step. The step now resolves the wall; with a step ten times smaller they leave with 0.92.
+#[test]
+fn a_pair_repulsive_at_contact_rebounds_with_less_energy_than_it_came_with() {
+    let scene = r#"[[material]]
+name = "charged clinker"
+density_kg_per_m3 = 3267.0
+surface_potential_v = 0.2
+permittivity = 3.80
+refractive_index = 1.68
+[box]
+size_um = [40.0, 40.0, 40.0]
+[start]
+csv = "start.csv"
+[forces]
+gravity = false
+drag = false
+[time]
+duration_s = 3.2e-5
+[output]
+frame_interval_s = 3.2e-5
+[watchdog]
+max_speed_m_per_s = 100.0
+"#;
+    let (r, v): (f64, f64) = (2e-6, 5e-2);
+    let csv = format!(
+        "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
+         1.685e-5,2e-5,2e-5,{r:e},1,{v:e},0,0\n2.115e-5,2e-5,2e-5,{r:e},1,{:e},0,0\n",
+        -v
+    );
+    let (summary, _) = run_fuzz_case("repulsive-at-contact", (1, 684.0), scene, Some(&csv), None);
+    assert_eq!(summary["end"], "finished", "{summary}");
+    let before = 2.0 * 0.5 * 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * v * v;
+    let ratio = summary["kinetic_energy_j"].as_f64().unwrap() / before;
+    assert!(ratio < 1.01 && ratio > 0.8, "the pair leaves with {ratio} times its kinetic energy");
+}
