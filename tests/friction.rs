@@ -68,6 +68,49 @@ fn rolling_resistance_decelerates_a_rolling_sphere_at_five_sevenths_mu_r_g() {
     assert_relative_eq!(deceleration, 5.0 / 7.0 * mu_r * G, max_relative = 5e-3);
 }
 
+/// A sphere pinched between the side walls x = 0 and x = L, each pressing on it with
+/// N = k delta, and gravity along them. Below the Coulomb force of the two walls (m g <
+/// 2 mu N) friction holds it: it comes to rest with the weight on the tangential springs,
+/// sagging m g / (2 k_t). Above it, it slides down at a = g - 2 mu N / m without turning (the
+/// walls' torques cancel).
+#[test]
+fn a_pinched_sphere_sticks_below_the_coulomb_force_and_slides_at_it_above() {
+    let (r, k, delta): (f64, f64, f64) = (2e-6, 1e-4, 0.04e-6);
+    let mass = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * 2600.0;
+    let critical = mass * G / (2.0 * k * delta);
+    let width = 2.0 * (r - delta);
+    for (factor, sticks) in [(2.0, true), (0.5, false)] {
+        let mu = factor * critical;
+        let z0 = 900e-6;
+        let path = write_scene(
+            if sticks { "pinched-sticks" } else { "pinched-slides" },
+            &format!(
+                "[box]\nsize_um = [{}, 40.0, 1000.0]\n[start]\ncsv = \"start.csv\"\n\
+                 [forces]\ndrag = false\nvan_der_waals = false\ndouble_layer = false\n\
+                 [contact]\nstiffness_n_per_m = {k}\nrestitution = 0.5\nsliding_friction = {mu}\n\
+                 [time]\nduration_s = 1.0\n",
+                width * 1e6
+            ),
+            Some(&csv(&[([0.5 * width, 20e-6, z0], r, 3)])),
+        );
+        let (_, mut sim) = simulation(&path);
+        let half = (5e-3 / sim.model.dt).round() as u64;
+        sim.advance_by(half);
+        let (t1, v1) = (sim.time, sim.state.velocity[0].z);
+        sim.advance_by(half);
+        let (t2, v2, z2) = (sim.time, sim.state.velocity[0].z, sim.state.position(0).z);
+        let w = sim.state.rotation.as_ref().unwrap().omega[0];
+        if sticks {
+            assert!(v2.abs() < 1e-9, "held by friction, yet moving at {v2:e} m/s");
+            let sag = mass * G / (2.0 * 2.0 / 7.0 * k);
+            assert_relative_eq!(z0 - z2, sag, max_relative = 1e-3);
+        } else {
+            assert_relative_eq!((v1 - v2) / (t2 - t1), G - 2.0 * mu * k * delta / mass, max_relative = 1e-3);
+            assert!(w.length() * r < 1e-6 * v2.abs(), "the walls' torques cancel: spin {w}");
+        }
+    }
+}
+
 /// Two spheres in contact turning together as one rigid body: no slip, no rolling, no twist,
 /// so no tangential force or torque.
 #[test]
