@@ -345,22 +345,11 @@ impl Model {
                                 model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
                             }
                         }
-                        if let Some((gap, k, tw)) = c.well() {
-                            if tw < model.critical.collision_time {
+                        for (place, scale) in [("in the well", c.well()), ("on the double-layer wall", c.wall())] {
+                            if let Some((gap, k, tw)) = scale.filter(|s| s.2 < model.critical.collision_time) {
                                 model.critical = CriticalPair {
                                     description: format!(
-                                        "{pair_name} in the well at {:.3} nm (k = {k:.3e} N/m)",
-                                        gap * 1e9
-                                    ),
-                                    collision_time: tw,
-                                };
-                            }
-                        }
-                        if let Some((gap, k, tw)) = c.wall() {
-                            if tw < model.critical.collision_time {
-                                model.critical = CriticalPair {
-                                    description: format!(
-                                        "{pair_name} on the double-layer wall at {:.3} nm (k = {k:.3e} N/m)",
+                                        "{pair_name} {place} at {:.3} nm (k = {k:.3e} N/m)",
                                         gap * 1e9
                                     ),
                                     collision_time: tw,
