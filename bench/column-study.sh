@@ -14,7 +14,8 @@
 #
 # Resumable: a seed's recording is reused when it exists. Runs at the lowest priority. The
 # table (per seed, then the mean ratio with its standard error) goes to stdout and to
-# docs/column-study.txt (committed).
+# docs/column-study.txt (committed); the rows of that file for seeds not run this time (their
+# recordings, git-ignored, may be gone) are kept, and the mean is over every row.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-1-3}
@@ -52,9 +53,15 @@ for s in "${seed_list[@]}"; do
   run configs/paper-no-adhesion.toml "$work/plain-$s.mcap" --set seed="$s" "${plain[@]}"
 done
 
-python3 - "$work" "$cemdem" "${seed_list[@]}" <<'EOF' | tee docs/column-study.txt
+previous=$(cat docs/column-study.txt 2>/dev/null || true)
+python3 - "$work" "$cemdem" "$previous" "${seed_list[@]}" <<'EOF' | tee docs/column-study.txt
 import json, math, os, subprocess, sys
-work, cemdem, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
+work, cemdem, previous, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
+kept = {}
+for line in previous.splitlines():
+    cells = line.split()
+    if len(cells) == 8 and cells[0].isdigit() and cells[0] not in seeds:
+        kept[int(cells[0])] = line
 def lowest3(path):
     out = subprocess.run([cemdem, "replay", path, "--zmin", "0", "--zmax", "250", "--json"],
                          check=True, capture_output=True, text=True).stdout
@@ -62,13 +69,16 @@ def lowest3(path):
     phi = [l["packing_density"] for l in r["levels"][:3]]
     return sum(phi) / 3, r["structure"]["mean_coordination"], r["structure"]["mean_coordination_without_rattlers"]
 print(f"{'seed':>4} {'phi adh':>8} {'phi no':>8} {'ratio':>6} {'Z* adh':>6} {'Z* no':>6} {'wall adh [s]':>12} {'wall no [s]':>11}")
-ratios = []
+rows = {s: (float(line.split()[3]), line) for s, line in kept.items()}
 for s in seeds:
     a, _, za = lowest3(f"{work}/adhesive-{s}.mcap")
     p, _, zp = lowest3(f"{work}/plain-{s}.mcap")
     wall = lambda n: open(f"{work}/{n}-{s}.mcap.seconds").read().strip() if os.path.exists(f"{work}/{n}-{s}.mcap.seconds") else "-"
-    ratios.append(a / p)
-    print(f"{s:>4} {a:8.3f} {p:8.3f} {a / p:6.3f} {za:6.2f} {zp:6.2f} {wall('adhesive'):>12} {wall('plain'):>11}")
+    rows[int(s)] = (a / p, f"{s:>4} {a:8.3f} {p:8.3f} {a / p:6.3f} {za:6.2f} {zp:6.2f} {wall('adhesive'):>12} {wall('plain'):>11}")
+ratios = []
+for s in sorted(rows):
+    ratios.append(rows[s][0])
+    print(rows[s][1])
 n = len(ratios)
 mean = sum(ratios) / n
 se = math.sqrt(sum((r - mean) ** 2 for r in ratios) / (n - 1) / n) if n > 1 else float("nan")
