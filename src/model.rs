@@ -26,17 +26,19 @@ const STANDARD_GRAVITY: f64 = 9.81;
 /// Radii sampled per material between its bounds when scanning pairs for dt and cutoff.
 const RADIUS_SAMPLES: usize = 9;
 /// The wall's time scale over sqrt(m_eff / k_wall), which c divides like t_c: at c = 10 a
-/// step is half a radian of the wall's oscillation sqrt(k_wall / m_eff). A pair crosses a
-/// wall (the double layer's repulsion as it climbs towards contact) in a fraction of a
-/// period, where it dwells in a well or a contact for many (a well's half period at c = 10
-/// is 0.31 radians per step). Velocity Verlet bouncing off an exponential wall gains 0.2 % of
-/// its energy at most (over entrance phases) at one radian per step, 6 % at 1.4 and 50 % at
-/// 1.8, which the fuzz campaign found as two double-layer-only particles rebounding with 1.51
-/// times their kinetic energy (BENCHMARKS.md, "Reliability"). A pair fast enough to cross the
-/// wall into contact within a step needs more: two clinker-like spheres repulsive at contact
-/// (psi = 0.2 V) meeting at 0.1 m/s left with 1.046 times their energy at one radian per step,
-/// and with 0.90 at half a radian (0.92 with a step ten times smaller).
-pub const WALL_TIME_SCALE: f64 = 20.0;
+/// step is one radian of the wall's oscillation sqrt(k_wall / m_eff). A pair crosses a wall
+/// (the double layer's repulsion as it climbs towards contact) in a fraction of a period,
+/// where it dwells in a well or a contact for many (a well's half period at c = 10 is 0.31
+/// radians per step). Velocity Verlet bouncing off an exponential wall gains 0.2 % of its
+/// energy at most (over entrance phases) at one radian per step, 6 % at 1.4 and 50 % at 1.8,
+/// which the fuzz campaign found as two double-layer-only particles rebounding with 1.51 times
+/// their kinetic energy (BENCHMARKS.md, "Reliability"). Half a radian would bind for the
+/// paper's clinker pairs (their wall's time scale would fall below their well's half period)
+/// and refuse the paper scene's 4e-8 s. A pair fast enough to cross the wall into contact
+/// within a step needs more than either: two clinker-like spheres repulsive at contact (psi =
+/// 0.2 V) meeting at 0.1 m/s leave with 1.046 times their energy at one radian per step, 0.90
+/// at half a radian and 0.92 with a step ten times smaller.
+pub const WALL_TIME_SCALE: f64 = 10.0;
 /// Largest difference between the restitution the integrator gives the stiffest contact and
 /// the one asked for before a run warns [-].
 pub const REBOUND_TOLERANCE: f64 = 0.05;

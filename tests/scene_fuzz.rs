@@ -2,10 +2,10 @@
 //! the schema at every default, and random pair collisions up to 1 m/s. No scene may abort,
 //! panic or be refused, nor any collision. Issue 25's goal for the collisions, no gain of
 //! kinetic energy beyond 1 %, is not met: a pair that crosses the double layer's wall within
-//! one step gains up to a fraction of the barrier's energy (BENCHMARKS.md, "Reliability": 3
-//! of 5,000 collisions, up to 1.10 times; this seed's collision 64, 1.029 times). The test
-//! holds the collisions to the 1.15 the campaign measured, so that the failures fixed (1.51
-//! times, and 41 times for issue 25's pair) stay fixed. The full campaign (1,000 of each per
+//! one step gains up to a fraction of the barrier's energy (BENCHMARKS.md, "Reliability";
+//! issue 25's pair, 1.046 times). The test holds the collisions to 1.15, above what the
+//! campaign measured, so that the failures fixed (1.51 times, and 41 times for issue 25's
+//! pair) stay fixed. The full campaign (1,000 of each per
 //! seed) is the script's default.
 
 mod common;
