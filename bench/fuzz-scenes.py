@@ -76,10 +76,11 @@ def forces(rng, body=True):
 
 def scene(rng, k):
     materials = rng.randint(1, 3)
-    parts, volume = [], 0.0
+    parts, volume, largest = [], 0.0, 0.0
     for m in range(materials):
         lo = rng.uniform(0.5, 5.0)
         hi = rng.uniform(1.2 * lo, 10.0)
+        largest = max(largest, round(hi, 3))  # as the scene writes it
         count = rng.randint(10, 150 // materials)
         if rng.random() < 0.5:
             radius = f'{{ distribution = "uniform", min_um = {lo:.3f}, max_um = {hi:.3f} }}'
@@ -92,7 +93,6 @@ def scene(rng, k):
     fill = rng.choice([0.02, 0.1, 0.25])
     # Random insertion jams where the largest sphere is not small against the box: at least
     # four of its diameters across (seed 5's scene 407 was refused, 1.8 across).
-    largest = max(float(p.split("max_um = ")[1].split()[0]) for p in parts)
     side = max(30.0, 8.0 * largest, (volume / fill / 2.0) ** (1 / 3))
     text = (f'name = "fuzz-{k}"\nseed = {rng.randint(1, 10**6)}\n'
             + FLUID.format(ionic=10 ** rng.uniform(0, 3))

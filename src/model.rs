@@ -30,14 +30,16 @@ const RADIUS_SAMPLES: usize = 9;
 /// (the double layer's repulsion as it climbs towards contact) in a fraction of a period,
 /// where it dwells in a well or a contact for many (a well's half period at c = 10 is 0.31
 /// radians per step). Velocity Verlet bouncing off an exponential wall gains 0.2 % of its
-/// energy at most (over entrance phases) at one radian per step, 6 % at 1.4 and 50 % at 1.8,
-/// which the fuzz campaign found as two double-layer-only particles rebounding with 1.51 times
-/// their kinetic energy (BENCHMARKS.md, "Reliability"). Half a radian would bind for the
-/// paper's clinker pairs (their wall's time scale would fall below their well's half period)
-/// and refuse the paper scene's 4e-8 s. A pair fast enough to cross the wall into contact
-/// within a step needs more than either: two clinker-like spheres repulsive at contact (psi =
-/// 0.2 V) meeting at 0.1 m/s leave with 1.046 times their energy at one radian per step, 0.90
-/// at half a radian and 0.92 with a step ten times smaller.
+/// energy at most (over entrance phases) at one radian per step, 6 % at 1.4 and 50 % at 1.8
+/// (`physics::stability`'s test `verlet_bounces_off_an_exponential_wall_within_two_tenths_of_a_percent_at_one_radian_per_step`), which the fuzz campaign found
+/// as two double-layer-only particles rebounding with 1.51 times their kinetic energy
+/// (BENCHMARKS.md, "Reliability"). Half a radian would bind for the paper's clinker pairs
+/// (`cemdem forces configs/paper.toml --pair clinker,clinker --radii 0.8,0.8`: the wall's time
+/// scale 5.91e-7 s at one radian, the well's half period 4.23e-7 s) and refuse the paper
+/// scene's 4e-8 s. A pair fast enough to cross the wall into contact within a step needs more
+/// than either: issue 25's pair repulsive at contact (`tests/hard_cases.rs`, psi = 0.2 V,
+/// meeting at 0.1 m/s) leaves with 1.046 times its energy at one radian per step, 0.90 at half
+/// a radian (`--set time.safety_factor=20`) and 0.92 with a step ten times smaller.
 pub const WALL_TIME_SCALE: f64 = 10.0;
 /// Largest difference between the restitution the integrator gives the stiffest contact and
 /// the one asked for before a run warns [-].
@@ -131,7 +133,8 @@ impl Interaction {
     }
 
     /// The steepest wall between contact and cutoff, if the double layer makes one: (gap [m],
-    /// stiffness [N/m], time scale [`WALL_TIME_SCALE`] sqrt(m_eff / k) [s], which Eq 28's c divides as it does t_c).
+    /// stiffness [N/m], time scale [`WALL_TIME_SCALE`] sqrt(m_eff / k) [s], which Eq 28's c
+    /// divides as it does t_c).
     pub fn wall(&self) -> Option<(f64, f64, f64)> {
         let (gap, k) = self.adhesion.and_then(|a| steepest_wall(&a.bare, a.cutoff))?;
         Some((gap, k, WALL_TIME_SCALE * (self.effective_mass / k).sqrt()))

@@ -43,9 +43,9 @@ struct Spins<'a> {
 }
 
 /// The force and torques of pair `k`, its overlap over the smaller radius (negative apart),
-/// and its state after the step (history and what the resistances gave). The normal force is the central engine's law (`forces::pair_force`):
-/// spring-dashpot minus the adhesion in contact, the shifted adhesion between contact and
-/// cutoff. In contact the resistances act at the contact point, R - delta/2 from each centre.
+/// and its state after the step (history and what the resistances gave). The normal force is
+/// the central engine's law (`forces::pair_force`): spring-dashpot minus the adhesion in
+/// contact, the shifted adhesion between contact and cutoff. In contact the resistances act at the contact point, R - delta/2 from each centre.
 /// `dt_growth` is the step the displacements grow by [s] (0 when forces are evaluated without
 /// a step, at the start of a run).
 #[inline(always)]

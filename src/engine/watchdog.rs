@@ -2,8 +2,8 @@
 //!
 //! The overlaps are watched at every step: each force pass has them at hand and keeps their
 //! largest ratio to the pair's smaller radius ([`OverlapWatch`]), at the cost of a multiply
-//! and a maximum per four pairs in the vector kernel. A collision lasts a few tens of steps, and a check every hundred
-//! steps missed the peak of most of them.
+//! and a maximum per four pairs in the vector kernel. A collision lasts ten steps at Eq 28's
+//! step (c = 10), and a check every hundred steps missed the peak of most of them.
 
 use super::Simulation;
 use super::domain::Domain;
@@ -78,10 +78,9 @@ impl OverlapWatch {
     ) {
         self.peak = self.peak.max(peak);
         if peak > self.limit && self.breach.is_none() {
-            let (ratio, k) = worst_pair(kin, list, domain, pairs);
+            let (ratio, a, b) = worst_pair(kin, ids, list, domain, pairs);
             if ratio > self.limit {
-                let (a, b) = (ids[list.first[k] as usize], ids[list.second[k] as usize]);
-                self.breach = Some(Breach { step, a: a.min(b), b: a.max(b), ratio });
+                self.breach = Some(Breach { step, a, b, ratio });
             }
         }
     }
@@ -120,24 +119,28 @@ pub fn check(sim: &Simulation, spec: &WatchdogSpec) -> Result<f64, Alarm> {
 /// Largest overlap divided by the smaller radius of its pair now, and the pair's ids.
 pub fn largest_overlap(sim: &Simulation) -> (f64, u32, u32) {
     let (st, list) = (&sim.state, &sim.neighbours);
-    let (ratio, k) = worst_pair(&st.kinematics, list, &sim.domain, 0..list.len());
-    if ratio <= 0.0 {
-        return (0.0, 0, 0);
-    }
-    let (a, b) = (st.id[list.first[k] as usize], st.id[list.second[k] as usize]);
-    (ratio, a.min(b), a.max(b))
+    worst_pair(&st.kinematics, &st.id, list, &sim.domain, 0..list.len())
 }
 
-/// The largest overlap over the smaller radius among `pairs` (0 where none touch), and its pair.
-fn worst_pair(kin: &[Kinematics], list: &NeighbourList, domain: &Domain, pairs: Range<usize>) -> (f64, usize) {
-    let mut worst = (0.0, pairs.start);
+/// The largest overlap over the smaller radius among `pairs`, and its pair's ids, lower first;
+/// (0, 0, 0) where none touch.
+fn worst_pair(
+    kin: &[Kinematics],
+    ids: &[u32],
+    list: &NeighbourList,
+    domain: &Domain,
+    pairs: Range<usize>,
+) -> (f64, u32, u32) {
+    let mut worst = (0.0, None);
     for k in pairs {
         let (a, b) = (&kin[list.first[k] as usize], &kin[list.second[k] as usize]);
         let gap = domain.separation(a.position(), b.position()).length() - a.radius() - b.radius();
         let ratio = -gap / a.radius().min(b.radius());
         if ratio > worst.0 {
-            worst = (ratio, k);
+            worst = (ratio, Some(k));
         }
     }
-    worst
+    let Some(k) = worst.1 else { return (0.0, 0, 0) };
+    let (a, b) = (ids[list.first[k] as usize], ids[list.second[k] as usize]);
+    (worst.0, a.min(b), a.max(b))
 }

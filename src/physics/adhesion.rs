@@ -177,7 +177,8 @@ pub fn steepest_wall(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64)> {
         if slope(a) > slope(b) { hi = b } else { lo = a }
     }
     let d = 0.5 * (lo + hi);
-    Some(if slope(d) > best.1 { (d, slope(d)) } else { best })
+    let s = slope(d);
+    Some(if s > best.1 { (d, s) } else { best })
 }
 
 #[cfg(test)]

@@ -123,10 +123,16 @@ impl ContactRules {
             StiffnessRule::Constant(k) => k,
             StiffnessRule::QuarterRadiusOverlap => {
                 let r_min = r1.min(r2);
-                let full = pair.surface_forces(r1, r2, SurfaceTerms::ALL).adhesion(0.0);
-                let vdw = pair.surface_forces(r1, r2, SurfaceTerms { van_der_waals: true, double_layer: false });
-                let own = if full > 0.0 { full } else { vdw.adhesion(0.0) };
-                let at_contact = own.max(pair.surface_forces(r1, r2, applied).adhesion(0.0));
+                let at = |terms| pair.surface_forces(r1, r2, terms).adhesion(0.0);
+                let full = at(SurfaceTerms::ALL);
+                let own = if full > 0.0 { full } else { at(SurfaceTerms { van_der_waals: true, double_layer: false }) };
+                // Each new pair of the neighbour list comes here: no law evaluated twice.
+                let applied = match applied {
+                    SurfaceTerms::ALL => full,
+                    SurfaceTerms::NONE => 0.0,
+                    terms => at(terms),
+                };
+                let at_contact = own.max(applied);
                 if at_contact <= 0.0 {
                     return Err(NoStiffness { r1, r2, hamaker: pair.hamaker });
                 }

@@ -196,4 +196,32 @@ mod tests {
         assert!((0.009..0.0095).contains(&half(400.0)), "{}", half(400.0));
         assert!(half(20.0) < 0.001, "{}", half(20.0));
     }
+
+    /// Velocity Verlet bouncing a unit mass off the wall F = exp(-x) (kappa = 1, the double
+    /// layer's form) with the energy that turns it where the wall's stiffness is 1, so that
+    /// `w` = dt is radians of the wall's oscillation per step at the turning point, entering at
+    /// `phase` of a step: the energy after the bounce over the energy before.
+    fn exponential_wall_bounce(w: f64, phase: f64) -> f64 {
+        let energy = |x: f64, v: f64| 0.5 * v * v + (-x).exp();
+        let (mut x, mut v) = (8.0 + phase * w * 2f64.sqrt(), -(2f64.sqrt()));
+        let before = energy(x, v);
+        let mut f = (-x).exp();
+        while !(x > 8.0 && v > 0.0) {
+            v += 0.5 * w * f;
+            x += v * w;
+            f = (-x).exp();
+            v += 0.5 * w * f;
+        }
+        energy(x, v) / before
+    }
+
+    /// The figures behind `model::WALL_TIME_SCALE`: the largest gain of energy over 32 entrance
+    /// phases is 0.2 % at one radian of the wall's oscillation per step, 6 % at 1.4, 50 % at 1.8.
+    #[test]
+    fn verlet_bounces_off_an_exponential_wall_within_two_tenths_of_a_percent_at_one_radian_per_step() {
+        let worst = |w: f64| (0..32).map(|j| exponential_wall_bounce(w, (j as f64 + 0.5) / 32.0)).fold(0.0, f64::max);
+        assert!(worst(1.0) < 1.003, "{}", worst(1.0));
+        assert!((1.04..1.08).contains(&worst(1.4)), "{}", worst(1.4));
+        assert!(worst(1.8) > 1.4, "{}", worst(1.8));
+    }
 }

@@ -299,9 +299,10 @@ pub struct WatchdogSpec {
     /// checked at every step. Default 0.75: the model's own resting states pass 0.5 where a
     /// small sphere is wedged between two large ones that attract each other (the fuzz
     /// campaign's scene 732 of seed 4 crept to 0.60 over a thousand steps, whatever the step),
-    /// while a contact blown up by too large a step passes any such limit within a few steps,
-    /// and its speed the speed limit. Dense adhesive beds reach 0.9 (configs/paper.toml's
-    /// command in the README sets it).
+    /// while a contact blown up by too large a step is stopped by the speed limit (the
+    /// close-packed block of `configs/hard/close-packed-fines.toml` at c = 10 with the
+    /// predicted damping velocity throws spheres out at 1 m/s within 100 steps; README). Dense
+    /// adhesive beds reach 0.9 (configs/paper.toml's command in the README sets it).
     pub max_overlap_over_rmin: f64,
     /// Stop when any particle moves faster than this [m/s].
     pub max_speed_m_per_s: f64,
