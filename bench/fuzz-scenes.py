@@ -4,8 +4,8 @@ every default for a bounded number of steps, and random pair collisions, each an
 
     python3 bench/fuzz-scenes.py [--scenes N] [--collisions M] [--seed S] [--steps K] [--keep DIR]
 
-Scenes draw 1-3 materials (Table 1's, or with a random surface potential of either sign,
-permittivity and refractive index, so that the Hamaker constant and the double layer take
+Scenes draw 1-3 materials (Table 1's, or with a random surface potential of either sign up
+to 0.3 V, permittivity and refractive index, so that the Hamaker constant and the double layer take
 other regimes), an ionic strength of 1-1,000 mol/m^3, radii within 0.5-10 um (uniform or
 log-normal), 10-150 particles in a box that makes a solid fraction of 0.02, 0.1 or 0.25 at
 most, walls or periodic
@@ -54,7 +54,7 @@ def material(rng, k):
     """A material's TOML and its density [kg/m^3]."""
     name, rho, psi, eps, n = rng.choice(TABLE1)
     if rng.random() < 0.5:
-        psi = rng.uniform(-0.08, 0.08)
+        psi = rng.uniform(-0.3, 0.3)
         eps = rng.uniform(1.5, 10.0)
         n = rng.uniform(1.35, 2.3)
     return rho, f'[[material]]\nname = "m{k}"\ndensity_kg_per_m3 = {rho}\nsurface_potential_v = {psi}\npermittivity = {eps}\nrefractive_index = {n}\n'

@@ -25,22 +25,34 @@ use std::f64::consts::PI;
 const STANDARD_GRAVITY: f64 = 9.81;
 /// Radii sampled per material between its bounds when scanning pairs for dt and cutoff.
 const RADIUS_SAMPLES: usize = 9;
-/// The wall's time scale over sqrt(m_eff / k_wall), which c divides like t_c: at c = 10 a
-/// step is one radian of the wall's oscillation sqrt(k_wall / m_eff). A pair crosses a wall
-/// (the double layer's repulsion as it climbs towards contact) in a fraction of a period,
-/// where it dwells in a well or a contact for many (a well's half period at c = 10 is 0.31
-/// radians per step). Velocity Verlet bouncing off an exponential wall gains 0.2 % of its
-/// energy at most (over entrance phases) at one radian per step, 6 % at 1.4 and 50 % at 1.8
-/// (`physics::stability`'s test `verlet_bounces_off_an_exponential_wall_within_two_tenths_of_a_percent_at_one_radian_per_step`), which the fuzz campaign found
-/// as two double-layer-only particles rebounding with 1.51 times their kinetic energy
-/// (BENCHMARKS.md, "Reliability"). Half a radian would bind for the paper's clinker pairs
-/// (`cemdem forces configs/paper.toml --pair clinker,clinker --radii 0.8,0.8`: the wall's time
-/// scale 5.91e-7 s at one radian, the well's half period 4.23e-7 s) and refuse the paper
-/// scene's 4e-8 s. A pair fast enough to cross the wall into contact within a step needs more
-/// than either: issue 25's pair repulsive at contact (`tests/hard_cases.rs`, psi = 0.2 V,
-/// meeting at 0.1 m/s) leaves with 1.046 times its energy at one radian per step, 0.90 at half
-/// a radian (`--set time.safety_factor=20`) and 0.92 with a step ten times smaller.
+/// The wall's time scale over sqrt(m_eff / k_wall) for a pair too slow to cross it within a
+/// step, which c divides like t_c: at c = 10 a step is one radian of the wall's oscillation
+/// sqrt(k_wall / m_eff). A pair meets a wall (the double layer's repulsion as it climbs
+/// towards contact) for a fraction of a period, where it dwells in a well or a contact for
+/// many (a well's half period at c = 10 is 0.31 radians per step). Velocity Verlet bouncing
+/// off an exponential wall gains 0.2 % of its energy at most (over entrance phases) at one
+/// radian per step, 6 % at 1.4 and 50 % at 1.8 (`physics::stability`'s test
+/// `verlet_bounces_off_an_exponential_wall_within_two_tenths_of_a_percent_at_one_radian_per_step`),
+/// which the fuzz campaign found as two double-layer-only particles rebounding with 1.51
+/// times their kinetic energy (BENCHMARKS.md, "Reliability").
 pub const WALL_TIME_SCALE: f64 = 10.0;
+/// The wall's time scale over sqrt(m_eff / k_wall) for a pair fast enough to cross it within
+/// a step: a third of a radian per step at c = 10. A pair crossing a barrier that rises by E_b
+/// over a Debye length 1 / kappa, with just the speed to pass its top, sqrt(2 E_b / m_eff),
+/// moves sqrt(2) omega dt Debye lengths per step there (omega = sqrt(kappa F_EDL(0) / m_eff),
+/// the wall's frequency), so the error of a crossing is set by the radians per step alone.
+/// Issue 25's pair repulsive at contact (`tests/hard_cases.rs`, psi = 0.2 V) over approach
+/// speeds of 0.03-0.2 m/s and 16 entrance phases each leaves with up to 1.107 times its
+/// kinetic energy at one radian per step, 1.012 at half a radian, 1.0075 at 0.4 and 1.0015 at
+/// a third (converged: 0.99 at the barrier's top, 0.92 at 0.1 m/s); BENCHMARKS.md,
+/// "Reliability", has the table and its script.
+pub const CROSSING_WALL_TIME_SCALE: f64 = 10.0 / 3.0;
+/// The wall's time scale times kappa v for a pair approaching at v [-]: at c = 10 a step that
+/// moves the pair sqrt(2) / 3 of a Debye length, the third of a radian of
+/// [`CROSSING_WALL_TIME_SCALE`] for a pair at the barrier's top speed sqrt(2) omega / kappa,
+/// and longer steps for slower pairs, down to [`WALL_TIME_SCALE`]'s radian for a pair at a
+/// third of that speed, which the barrier turns back well inside its steepest part.
+pub const CROSSING_DEBYE_LENGTHS: f64 = 10.0 * std::f64::consts::SQRT_2 / 3.0;
 /// Largest difference between the restitution the integrator gives the stiffest contact and
 /// the one asked for before a run warns [-].
 pub const REBOUND_TOLERANCE: f64 = 0.05;
@@ -132,20 +144,27 @@ impl Interaction {
         Some((gap, k, PI * (self.effective_mass / k).sqrt()))
     }
 
-    /// The steepest wall between contact and cutoff, if the double layer makes one: (gap [m],
-    /// stiffness [N/m], time scale [`WALL_TIME_SCALE`] sqrt(m_eff / k) [s], which Eq 28's c
-    /// divides as it does t_c).
-    pub fn wall(&self) -> Option<(f64, f64, f64)> {
-        let (gap, k) = self.adhesion.and_then(|a| steepest_wall(&a.bare, a.cutoff))?;
-        Some((gap, k, WALL_TIME_SCALE * (self.effective_mass / k).sqrt()))
+    /// The steepest wall between contact and cutoff, if the double layer makes one, for a pair
+    /// approaching at up to `approach` [m/s]: (gap [m], stiffness [N/m], time scale [s], which
+    /// Eq 28's c divides as it does t_c). The time scale is [`WALL_TIME_SCALE`] sqrt(m_eff / k)
+    /// for a pair too slow to cross the wall within a step, [`CROSSING_WALL_TIME_SCALE`]
+    /// sqrt(m_eff / k) for one fast enough, and in between [`CROSSING_DEBYE_LENGTHS`] / (kappa
+    /// v).
+    pub fn wall(&self, approach: f64) -> Option<(f64, f64, f64)> {
+        let law = self.adhesion?;
+        let kappa = law.bare.double_layer?.kappa;
+        let (gap, k) = steepest_wall(&law.bare, law.cutoff)?;
+        let period = (self.effective_mass / k).sqrt();
+        let crossing = CROSSING_DEBYE_LENGTHS / (kappa * approach);
+        Some((gap, k, crossing.clamp(CROSSING_WALL_TIME_SCALE * period, WALL_TIME_SCALE * period)))
     }
 
-    /// The shortest time scale of the pair [s]: the collision time (Eq 24), the well's half
-    /// period or the wall's time scale.
-    pub fn time_scale(&self) -> f64 {
+    /// The shortest time scale of the pair approaching at up to `approach` [m/s] [s]: the
+    /// collision time (Eq 24), the well's half period or the wall's time scale.
+    pub fn time_scale(&self, approach: f64) -> f64 {
         let tc = self.contact.collision_time(self.effective_mass);
         let tc = self.well().map_or(tc, |w| tc.min(w.2));
-        self.wall().map_or(tc, |w| tc.min(w.2))
+        self.wall(approach).map_or(tc, |w| tc.min(w.2))
     }
 }
 
@@ -181,6 +200,10 @@ pub struct Model {
     pub critical: CriticalPair,
     /// The contact that bounds dt through the integrator's stability, whatever c.
     pub damped_limit: DampedLimit,
+    /// The fastest approach of two particles that the start file's velocities and gravity
+    /// give, the adhesion's own pull aside [m/s]: what decides whether a pair can cross the
+    /// double layer's wall within a step (`Interaction::wall`).
+    pub approach_speed: f64,
     /// The time step used [s].
     pub dt: f64,
     /// What set `dt`: the explicit `time.dt_s`, Eq 28's t_c / c of the critical pair, or the
@@ -270,6 +293,7 @@ impl Model {
                 collision_time: f64::INFINITY,
                 restitution: 1.0,
             },
+            approach_speed: 0.0,
             dt: 0.0,
             tangential: scene.tangential,
             rotational_relaxation: None,
@@ -285,6 +309,7 @@ impl Model {
                 }
             })
         };
+        model.approach_speed = model.fastest_approach(scene, &bounds);
         let g_ref = if model.gravity > 0.0 { model.gravity } else { STANDARD_GRAVITY };
         // Cutoffs first: the time step depends on them through the wells outside contact.
         for mi in 0..n {
@@ -350,11 +375,21 @@ impl Model {
                                 model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
                             }
                         }
-                        for (place, scale) in [("in the well", c.well()), ("on the double-layer wall", c.wall())] {
-                            if let Some((gap, k, tw)) = scale.filter(|s| s.2 < model.critical.collision_time) {
+                        let wall = c.wall(model.approach_speed).map(|(gap, k, tw)| {
+                            let radians = tw / (WALL_TIME_SCALE * (c.effective_mass / k).sqrt());
+                            let at = format!(
+                                "{radians:.2} radians per step at c = 10 for approaches up to {:.2e} m/s",
+                                model.approach_speed
+                            );
+                            (gap, k, tw, at)
+                        });
+                        let well = c.well().map(|(gap, k, tw)| (gap, k, tw, String::new()));
+                        for (place, scale) in [("in the well", well), ("on the double-layer wall", wall)] {
+                            if let Some((gap, k, tw, at)) = scale.filter(|s| s.2 < model.critical.collision_time) {
+                                let at = if at.is_empty() { at } else { format!(", {at}") };
                                 model.critical = CriticalPair {
                                     description: format!(
-                                        "{pair_name} {place} at {:.3} nm (k = {k:.3e} N/m)",
+                                        "{pair_name} {place} at {:.3} nm (k = {k:.3e} N/m{at})",
                                         gap * 1e9
                                     ),
                                     collision_time: tw,
@@ -546,6 +581,34 @@ impl Model {
     /// Largest cutoff of any pair [m].
     pub fn max_cutoff(&self) -> f64 {
         self.cutoffs.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// The fastest approach of two particles [m/s]: twice the largest speed of the start file,
+    /// plus, under gravity, the largest Stokes settling speed (weight over 6 pi eta R at each
+    /// material's largest radius) with drag, or the speed of a fall through the box's height
+    /// without it. The adhesion's own pull is left out: it acts over nanometres, where drag or
+    /// the contact takes most of what it gives.
+    fn fastest_approach(&self, scene: &Scene, bounds: &[Option<(f64, f64)>]) -> f64 {
+        let start = match &scene.population {
+            crate::scene::Population::Placed(placed) => {
+                placed.iter().map(|p| p.velocity.iter().map(|v| v * v).sum::<f64>().sqrt()).fold(0.0, f64::max)
+            }
+            crate::scene::Population::Random(_) => 0.0,
+        };
+        let fall = if self.gravity <= 0.0 {
+            0.0
+        } else if self.drag {
+            bounds
+                .iter()
+                .enumerate()
+                .filter_map(|(m, b)| {
+                    b.map(|(_, r)| self.body_force(m, r).abs() / stokes_coefficient(self.fluid.viscosity, r))
+                })
+                .fold(0.0, f64::max)
+        } else {
+            (2.0 * self.gravity * scene.box_size[2]).sqrt()
+        };
+        2.0 * start + fall
     }
 
     /// Inertial mass the integrator uses [kg]: the true mass times `mass_scale`, raised to

@@ -213,13 +213,14 @@ duration_s = 1.0
 
 /// Issue 25's collision: two clinker-like spheres whose surface potential (0.2 V) makes the
 /// adhesion repulsive at contact (F_adh(0) < 0, the van der Waals fallback stiffness), meeting
-/// at 5e-2 m/s each without drag, from 0.3 um apart. At Eq 28's step they left with 3.5 times
-/// their kinetic energy. The step now resolves the double layer's wall (k = 300 N/m), and they
-/// leave with 1.046 times it: they still cross the wall into contact within a step, the error
-/// issue 25's goal of 1.01 does not allow and BENCHMARKS.md ("Reliability") says how to remove.
-/// With a step ten times smaller they leave with 0.92. The test holds the measured 1.05.
+/// without drag from 0.3 um apart, at 5e-2 m/s each as in the issue and at the speeds that
+/// just pass the barrier's top (2.25-2.75e-2 m/s each), entering at four phases of a step
+/// each. At Eq 28's step the issue's pair left with 3.5 times its kinetic energy; with the
+/// wall (k = 300 N/m) at one radian per step, 1.046 times it, up to 1.107 over speeds and
+/// phases. The step now takes the wall at a third of a radian, since the start's speeds can
+/// cross it within a step, and the largest gain is 1.001.
 #[test]
-fn a_pair_repulsive_at_contact_rebounds_with_less_energy_than_it_came_with() {
+fn a_pair_repulsive_at_contact_rebounds_with_no_more_energy_than_it_came_with() {
     let scene = r#"[[material]]
 name = "charged clinker"
 density_kg_per_m3 = 3267.0
@@ -240,15 +241,26 @@ frame_interval_s = 3.2e-5
 [watchdog]
 max_speed_m_per_s = 100.0
 "#;
-    let (r, v): (f64, f64) = (2e-6, 5e-2);
-    let csv = format!(
-        "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
-         1.685e-5,2e-5,2e-5,{r:e},1,{v:e},0,0\n2.115e-5,2e-5,2e-5,{r:e},1,{:e},0,0\n",
-        -v
-    );
-    let (summary, _) = run_fuzz_case("repulsive-at-contact", (1, 684.0), scene, Some(&csv), None);
-    assert_eq!(summary["end"], "finished", "{summary}");
-    let before = 2.0 * 0.5 * 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * v * v;
-    let ratio = summary["kinetic_energy_j"].as_f64().unwrap() / before;
-    assert!(ratio < 1.05 && ratio > 0.8, "the pair leaves with {ratio} times its kinetic energy");
+    let r: f64 = 2e-6;
+    for v in [2.25e-2, 2.5e-2, 2.75e-2, 5e-2] {
+        for offset in [0.0, 3e-11, 6e-11, 9e-11] {
+            let csv = format!(
+                "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
+                 {:.10e},2e-5,2e-5,{r:e},1,{v:e},0,0\n2.115e-5,2e-5,2e-5,{r:e},1,{:e},0,0\n",
+                1.685e-5 + offset,
+                -v
+            );
+            let (summary, recording) = run_fuzz_case("repulsive-at-contact", (1, 684.0), scene, Some(&csv), None);
+            assert_eq!(summary["end"], "finished", "{summary}");
+            let before = 2.0 * 0.5 * 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * v * v;
+            let ratio = summary["kinetic_energy_j"].as_f64().unwrap() / before;
+            assert!(ratio < 1.01 && ratio > 0.8, "at {v} m/s each, {offset} m further: {ratio} times the energy");
+            if v == 5e-2 && offset == 0.0 {
+                let info = common::cemdem(&["info", &recording, "--json"]);
+                let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+                let rule = info["metadata"]["dt_rule"].as_str().unwrap();
+                assert!(rule.contains("on the double-layer wall"), "{rule}");
+            }
+        }
+    }
 }

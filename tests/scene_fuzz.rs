@@ -1,17 +1,15 @@
 //! The fuzz campaign of `bench/fuzz-scenes.py` at the size of a CI run: random scenes across
-//! the schema at every default, and random pair collisions up to 1 m/s. No scene may abort,
-//! panic or be refused, nor any collision. Issue 25's goal for the collisions, no gain of
-//! kinetic energy beyond 1 %, is not met: a pair that crosses the double layer's wall within
-//! one step gains up to a fraction of the barrier's energy (BENCHMARKS.md, "Reliability";
-//! issue 25's pair, 1.046 times). The test holds the collisions to 1.15, above what the
-//! campaign measured, so that the failures fixed (1.51 times, and 41 times for issue 25's
-//! pair) stay fixed. The full campaign (1,000 of each per
-//! seed) is the script's default.
+//! the schema at every default, and random pair collisions up to 1 m/s with surface
+//! potentials up to 0.3 V. No scene may abort, panic or be refused, nor any collision, and no
+//! collision may end with more than 1.01 times the kinetic energy it began with (issue 25's
+//! goal; before the double layer's wall entered the step, two campaign collisions left with
+//! 1.51 and 1.14 times it, and issue 25's pair with 41 times it at 0.3 V). The full campaign
+//! (1,000 of each per seed) is the script's default.
 
 mod common;
 
 #[test]
-fn random_scenes_run_at_defaults_and_collisions_stay_within_the_measured_energy_error() {
+fn random_scenes_run_at_defaults_and_no_collision_gains_more_than_one_percent_of_its_energy() {
     let keep = common::temp_dir("scene-fuzz");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/bench/fuzz-scenes.py");
     let out = std::process::Command::new("python3")
@@ -25,8 +23,7 @@ fn random_scenes_run_at_defaults_and_collisions_stay_within_the_measured_energy_
     let summary: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     let counts = summary["counts"].as_object().unwrap();
     assert_eq!(counts["scene ok"], 150, "{stdout}");
-    let gains = counts.get("collision energy gain").and_then(|n| n.as_u64()).unwrap_or(0);
-    assert_eq!(counts["collision ok"].as_u64().unwrap() + gains, 150, "{stdout}");
+    assert_eq!(counts["collision ok"], 150, "{stdout}");
     let ratio = summary["largest_energy_ratio"].as_f64().unwrap();
-    assert!(ratio <= 1.15, "{stdout}");
+    assert!(ratio <= 1.01, "{stdout}");
 }

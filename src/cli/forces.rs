@@ -85,7 +85,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "stiffness_n_per_m": inter.contact.stiffness,
             "damping_kg_per_s": inter.contact.damping,
             "collision_time_s": tc,
-            "dt_stable_s": inter.time_scale() / model.safety_factor,
+            "dt_stable_s": inter.time_scale(model.approach_speed) / model.safety_factor,
             "cutoff_m": cutoff,
             "stokes_time_s": [taus[0].0, taus[1].0],
             "inertial_stokes_time_s": [taus[0].1, taus[1].1],
@@ -113,15 +113,17 @@ pub fn main(args: Args) -> Result<ExitCode> {
         if let Some((gap, k, tw)) = inter.well() {
             println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
         }
-        if let Some((gap, k, tw)) = inter.wall() {
+        if let Some((gap, k, tw)) = inter.wall(model.approach_speed) {
+            let radians = tw / (WALL_TIME_SCALE * (inter.effective_mass / k).sqrt());
             println!(
-                "steepest wall   at {:.4} nm, k = {k:.4e} N/m, time scale {tw:.4e} s ({WALL_TIME_SCALE} sqrt(m_eff / k))",
-                gap / NM
+                "steepest wall   at {:.4} nm, k = {k:.4e} N/m, time scale {tw:.4e} s ({radians:.2} radians per step at c = 10: approaches up to {:.3e} m/s)",
+                gap / NM,
+                model.approach_speed
             );
         }
         println!(
             "dt stable       {:.4e} s (shortest time scale / c, c = {})",
-            inter.time_scale() / model.safety_factor,
+            inter.time_scale(model.approach_speed) / model.safety_factor,
             model.safety_factor
         );
         let (omega0, zeta) = inter.contact.frequency_and_damping_ratio(inter.effective_mass);

@@ -224,4 +224,45 @@ mod tests {
         assert!((1.04..1.08).contains(&worst(1.4)), "{}", worst(1.4));
         assert!(worst(1.8) > 1.4, "{}", worst(1.8));
     }
+
+    /// Velocity Verlet carrying a unit mass at `speed` over the barrier U = sech^2 x (height 1,
+    /// a Debye length of 1; its steepest stiffness |dF/dx| is 2, at the top), with `w` radians
+    /// of sqrt(2) per step, entering at `phase` of a step: the energy after the crossing (or
+    /// the reflection) over the energy before.
+    fn barrier_crossing(w: f64, speed: f64, phase: f64) -> f64 {
+        let energy = |x: f64, v: f64| 0.5 * v * v + 1.0 / x.cosh().powi(2);
+        let force = |x: f64| 2.0 * x.tanh() / x.cosh().powi(2);
+        let dt = w / 2f64.sqrt();
+        let (mut x, mut v) = (-12.0 - phase * speed * dt, speed);
+        let before = energy(x, v);
+        let mut f = force(x);
+        while x.abs() < 16.0 {
+            v += 0.5 * dt * f;
+            x += v * dt;
+            f = force(x);
+            v += 0.5 * dt * f;
+        }
+        energy(x, v) / before
+    }
+
+    /// The figures behind `model::CROSSING_WALL_TIME_SCALE`: over approach speeds from half the
+    /// top's sqrt(2) to three times it and 16 entrance phases, the largest change of energy is
+    /// about 25 % at one radian of the top's oscillation per step, 1.8 % at half a radian and
+    /// 0.04 % at a third.
+    #[test]
+    fn verlet_crosses_a_barrier_within_a_tenth_of_a_percent_at_a_third_of_a_radian_per_step() {
+        let speeds = [0.7, 1.0, 1.3, 1.38, 1.4, 1.42, 1.45, 1.5, 1.6, 1.8, 2.0, 2.5, 3.0, 4.0];
+        let worst = |w: f64| {
+            let mut worst = 0.0f64;
+            for &s in &speeds {
+                for j in 0..16 {
+                    worst = worst.max((barrier_crossing(w, s, j as f64 / 16.0) - 1.0).abs());
+                }
+            }
+            worst
+        };
+        assert!(worst(1.0) > 0.15, "{}", worst(1.0));
+        assert!((0.01..0.03).contains(&worst(0.5)), "{}", worst(0.5));
+        assert!(worst(1.0 / 3.0) < 1e-3, "{}", worst(1.0 / 3.0));
+    }
 }
