@@ -85,7 +85,7 @@ fn scene_error(body: &str, csv_text: Option<&str>) -> String {
 
 #[test]
 fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
-    let cases: [(String, &str); 9] = [
+    let cases: [(String, &str); 10] = [
         (ADHESIVE_BED.replace("seed = 3", "seed = 3\ncolour = \"red\""), "unknown field `colour`"),
         (ADHESIVE_BED.replace("count = 60", "count = -5"), "particles[1].count: must be >= 0"),
         (
@@ -100,7 +100,12 @@ fn bad_scenes_name_the_file_the_key_and_what_is_allowed() {
             ADHESIVE_BED.replace("[30.0, 30.0, 40.0]", "[30.0, -30.0, 40.0]"),
             "box.size_um[1]: must be a finite number > 0",
         ),
-        (ADHESIVE_BED.replace("duration_s = 1.0", ""), "missing field `duration_s`"),
+        (ADHESIVE_BED.replace("duration_s = 1.0", ""), "scene.toml: time.duration_s: missing field `duration_s`"),
+        // A missing table is reported at the whole file, whose first line here is a comment.
+        (
+            format!("# a bed\n{}", ADHESIVE_BED.replace("[time]\nduration_s = 1.0\n", "")),
+            "scene.toml: time: missing field `time`",
+        ),
         (
             ADHESIVE_BED.replace("duration_s = 1.0", "duration_s = 1.0\ndt_s = 1e-3"),
             "time.dt_s = 1e-3 s exceeds the stable limit",

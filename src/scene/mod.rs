@@ -119,7 +119,7 @@ impl Scene {
     pub fn parse(path: &Path, source: &str) -> Result<Scene, SceneError> {
         let spec: SceneFile = toml::from_str(source).map_err(|e| SceneError {
             file: path.into(),
-            key: e.span().map(|s| key_at(source, s.start)).unwrap_or_else(|| "(toml)".into()),
+            key: e.span().map(|s| error_key(source, s, e.message())).unwrap_or_else(|| "(toml)".into()),
             message: e.message().to_string(),
         })?;
         Validator { path }.scene(spec, source)
@@ -158,6 +158,23 @@ fn find_material(materials: &[Material], name: &str) -> Option<usize> {
 }
 
 /// The dotted key of the TOML table or assignment on the line holding byte `offset`.
+/// The key a parse error at `span` of `source` is about. A missing field is reported at the
+/// table that lacks it, or at the whole file for the top level, whose first line may be a
+/// comment or another table's header: its key is that table's name and the field's.
+fn error_key(source: &str, span: std::ops::Range<usize>, message: &str) -> String {
+    let Some(field) = message.strip_prefix("missing field `").and_then(|m| m.split('`').next()) else {
+        return key_at(source, span.start);
+    };
+    if span.start == 0 && span.end >= source.trim_end().len() {
+        return field.to_string();
+    }
+    let line = source[span.start.min(source.len())..].lines().next().unwrap_or("").trim();
+    match line.strip_prefix('[') {
+        Some(header) => format!("{}.{field}", header.trim_matches(|c| c == '[' || c == ']').trim()),
+        None => field.to_string(),
+    }
+}
+
 fn key_at(source: &str, offset: usize) -> String {
     let offset = offset.min(source.len());
     let start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
