@@ -1,5 +1,6 @@
-"""Issue 25's pair repulsive at contact crossing the double layer's wall: two clinker-like
-spheres of 2 um at psi = 0.2 V (F_adh(0) < 0), no gravity or drag, meeting from 0.3 um apart
+"""Issue 25's pair repulsive at contact crossing the double layer's wall
+(`configs/hard/repulsive-at-contact.toml`): two clinker-like spheres of 2 um at psi = 0.2 V
+(F_adh(0) < 0), no gravity or drag, meeting from 0.3 um apart
 at a range of speeds, each entering at four phases of a step (the first sphere moved 0, 0.03,
 0.06 and 0.09 nm further away). For each speed and time step, the range of the kinetic energy
 after the collision over the energy before. The steps: explicit ones at one radian and half
@@ -15,46 +16,18 @@ import argparse
 import json
 import math
 import os
+import shutil
 import subprocess
 import tempfile
 
-SCENE = """name = "wall-crossing"
-seed = 1
-[fluid]
-temperature_k = 293.15
-ionic_strength_mol_per_m3 = 684.0
-permittivity = 60.35
-refractive_index = 1.34
-uv_frequency_hz = 3.0e15
-viscosity_pa_s = 1.0e-3
-density_kg_per_m3 = 1000.0
-[[material]]
-name = "charged clinker"
-density_kg_per_m3 = 3267.0
-surface_potential_v = 0.2
-permittivity = 3.80
-refractive_index = 1.68
-[box]
-size_um = [40.0, 40.0, 40.0]
-[start]
-csv = "start.csv"
-[forces]
-gravity = false
-drag = false
-[time]
-duration_s = 3.2e-5
-[output]
-frame_interval_s = 3.2e-5
-[watchdog]
-max_speed_m_per_s = 100.0
-"""
+SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "configs", "hard", "repulsive-at-contact.toml")
 
 RADIUS = 2e-6
 WALL_PERIOD = 1.3545e-8  # sqrt(m_eff / k) of the wall [s]
 
 
 def run(cemdem, folder, speed, offset, dt):
-    with open(os.path.join(folder, "start.csv"), "w") as f:
+    with open(os.path.join(folder, "repulsive-at-contact.csv"), "w") as f:
         f.write("x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n")
         f.write(f"{1.685e-5 + offset:.10e},2e-5,2e-5,{RADIUS},1,{speed},0,0\n")
         f.write(f"2.115e-5,2e-5,2e-5,{RADIUS},1,{-speed},0,0\n")
@@ -74,8 +47,7 @@ def main():
     parser.add_argument("--cemdem", default="target/release/cemdem")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
-        with open(os.path.join(folder, "scene.toml"), "w") as f:
-            f.write(SCENE)
+        shutil.copy(SCENE, os.path.join(folder, "scene.toml"))
         speeds = [1e-2, 2e-2, 2.25e-2, 2.5e-2, 2.75e-2, 3e-2, 4e-2, 5e-2, 0.1, 0.2, 0.5]
         names = ["one radian", "half a radian", "automatic", "a tenth of the automatic"]
         print("| speed of each [m/s] | automatic step [s] | " + " | ".join(names) + " |")

@@ -211,55 +211,44 @@ duration_s = 1.0
     assert!(overlap < 0.3, "largest overlap {overlap} R_min");
 }
 
-/// Issue 25's collision: two clinker-like spheres whose surface potential (0.2 V) makes the
-/// adhesion repulsive at contact (F_adh(0) < 0, the van der Waals fallback stiffness), meeting
-/// without drag from 0.3 um apart, at 5e-2 m/s each as in the issue and at the speeds that
-/// just pass the barrier's top (2.25-2.75e-2 m/s each), entering at four phases of a step
-/// each. At Eq 28's step the issue's pair left with 3.5 times its kinetic energy; with the
-/// wall (k = 300 N/m) at one radian per step, 1.046 times it, up to 1.107 over speeds and
-/// phases. The step now takes the wall at a third of a radian, since the start's speeds can
-/// cross it within a step, and the largest gain is 1.001.
+/// Issue 25's collision, `configs/hard/repulsive-at-contact.toml`: two clinker-like spheres
+/// whose surface potential (0.2 V) makes the adhesion repulsive at contact, meeting without
+/// drag from 0.3 um apart, at 5e-2 m/s each as in the issue and at the speeds that just pass
+/// the barrier's top (2.25-2.75e-2 m/s each), entering at four phases of a step each. At Eq
+/// 28's step the issue's pair left with 3.5 times its kinetic energy; with the wall (k = 300
+/// N/m) at one radian per step, 1.046 times it, up to 1.19 over speeds and phases
+/// (`bench/wall-crossing.py`). The step now takes the wall at a third of a radian, since the
+/// start's speeds can cross it within a step, and the largest gain is 1.001.
 #[test]
 fn a_pair_repulsive_at_contact_rebounds_with_no_more_energy_than_it_came_with() {
-    let scene = r#"[[material]]
-name = "charged clinker"
-density_kg_per_m3 = 3267.0
-surface_potential_v = 0.2
-permittivity = 3.80
-refractive_index = 1.68
-[box]
-size_um = [40.0, 40.0, 40.0]
-[start]
-csv = "start.csv"
-[forces]
-gravity = false
-drag = false
-[time]
-duration_s = 3.2e-5
-[output]
-frame_interval_s = 3.2e-5
-[watchdog]
-max_speed_m_per_s = 100.0
-"#;
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/hard/repulsive-at-contact.toml");
+    let scene = std::fs::read_to_string(config).unwrap();
     let r: f64 = 2e-6;
     for v in [2.25e-2, 2.5e-2, 2.75e-2, 5e-2] {
         for offset in [0.0, 3e-11, 6e-11, 9e-11] {
+            let dir = common::temp_dir("repulsive-at-contact");
+            std::fs::write(dir.join("scene.toml"), &scene).unwrap();
             let csv = format!(
                 "x_m,y_m,z_m,radius_m,material,vx_m_per_s,vy_m_per_s,vz_m_per_s\n\
                  {:.10e},2e-5,2e-5,{r:e},1,{v:e},0,0\n2.115e-5,2e-5,2e-5,{r:e},1,{:e},0,0\n",
                 1.685e-5 + offset,
                 -v
             );
-            let (summary, recording) = run_fuzz_case("repulsive-at-contact", (1, 684.0), scene, Some(&csv), None);
+            std::fs::write(dir.join("repulsive-at-contact.csv"), csv).unwrap();
+            let (path, out) = (dir.join("scene.toml"), dir.join("run.mcap"));
+            let run =
+                common::cemdem(&["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--json"]);
+            assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+            let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
             assert_eq!(summary["end"], "finished", "{summary}");
             let before = 2.0 * 0.5 * 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * v * v;
             let ratio = summary["kinetic_energy_j"].as_f64().unwrap() / before;
             assert!(ratio < 1.01 && ratio > 0.8, "at {v} m/s each, {offset} m further: {ratio} times the energy");
             if v == 5e-2 && offset == 0.0 {
-                let info = common::cemdem(&["info", &recording, "--json"]);
+                let info = common::cemdem(&["info", out.to_str().unwrap(), "--json"]);
                 let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
                 let rule = info["metadata"]["dt_rule"].as_str().unwrap();
-                assert!(rule.contains("on the double-layer wall"), "{rule}");
+                assert!(rule.contains("on the double-layer wall") && rule.contains("0.33 radians per step"), "{rule}");
             }
         }
     }
