@@ -66,9 +66,9 @@ pub enum ModelError {
     #[error("{file}: contact.stiffness_n_per_m: {reason}")]
     Stiffness { file: String, reason: NoStiffness },
     #[error(
-        "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s (t_c = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
+        "{file}: time.dt_s = {dt:e} s exceeds the stable limit {limit:e} s ({scale} = {tc:e} s of {pair} / safety factor {c}); lower dt_s or set time.allow_unstable_dt = true"
     )]
-    UnstableDt { file: String, dt: f64, limit: f64, tc: f64, pair: String, c: f64 },
+    UnstableDt { file: String, dt: f64, limit: f64, tc: f64, scale: &'static str, pair: String, c: f64 },
     #[error(
         "{file}: {key}: dt = {dt:e} s exceeds {limit:e} s, the integrator's stability limit for the damped contact of {pair} (damping ratio {zeta:.3}); dt = t_c / c needs c >= {c_min:.3} there: raise time.safety_factor or lower time.dt_s"
     )]
@@ -172,7 +172,11 @@ impl Interaction {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CriticalPair {
     pub description: String,
+    /// The shortest time scale, which c divides [s].
     pub collision_time: f64,
+    /// What that time scale is: "t_c" (Eq 24, of a contact or a tangential mode), "the well's
+    /// half period", "the wall's time scale" or "the rotational drag's time scale".
+    pub scale: &'static str,
 }
 
 #[derive(Debug, Clone)]
@@ -283,7 +287,7 @@ impl Model {
             damping_velocity: spec.time.damping_velocity,
             dt_stable: f64::INFINITY,
             dt_rule: String::new(),
-            critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY },
+            critical: CriticalPair { description: String::new(), collision_time: f64::INFINITY, scale: "t_c" },
             damped_limit: DampedLimit {
                 description: String::new(),
                 step: f64::INFINITY,
@@ -352,8 +356,11 @@ impl Model {
                         );
                         let tc = c.contact.collision_time(c.effective_mass);
                         if tc < model.critical.collision_time {
-                            model.critical =
-                                CriticalPair { description: format!("{pair_name} in contact"), collision_time: tc };
+                            model.critical = CriticalPair {
+                                description: format!("{pair_name} in contact"),
+                                collision_time: tc,
+                                scale: "t_c",
+                            };
                         }
                         model.damped_limit.offer(
                             || pair_name.clone(),
@@ -384,7 +391,11 @@ impl Model {
                             (gap, k, tw, at)
                         });
                         let well = c.well().map(|(gap, k, tw)| (gap, k, tw, String::new()));
-                        for (place, scale) in [("in the well", well), ("on the double-layer wall", wall)] {
+                        let places = [
+                            ("in the well", "the well's half period", well),
+                            ("on the double-layer wall", "the wall's time scale", wall),
+                        ];
+                        for (place, what, scale) in places {
                             if let Some((gap, k, tw, at)) = scale.filter(|s| s.2 < model.critical.collision_time) {
                                 let at = if at.is_empty() { at } else { format!(", {at}") };
                                 model.critical = CriticalPair {
@@ -393,6 +404,7 @@ impl Model {
                                         gap * 1e9
                                     ),
                                     collision_time: tw,
+                                    scale: what,
                                 };
                             }
                         }
@@ -406,7 +418,7 @@ impl Model {
                 let tc = wall.collision_time(mass);
                 let name = || format!("{} particle of radius {:.3} um on a wall", model.materials[mi].name, r * 1e6);
                 if tc < model.critical.collision_time {
-                    model.critical = CriticalPair { description: name(), collision_time: tc };
+                    model.critical = CriticalPair { description: name(), collision_time: tc, scale: "t_c" };
                 }
                 model.damped_limit.offer(&name, &wall, mass, model.damping_velocity);
                 if let Some(law) = model.tangential {
@@ -433,6 +445,7 @@ impl Model {
                 model.critical = CriticalPair {
                     description: format!("the rotational Stokes drag of the {who}"),
                     collision_time: 0.5 * limit * model.safety_factor,
+                    scale: "the rotational drag's time scale",
                 };
             }
         }
@@ -443,6 +456,7 @@ impl Model {
                     dt,
                     limit: model.dt_stable,
                     tc: model.critical.collision_time,
+                    scale: model.critical.scale,
                     pair: model.critical.description.clone(),
                     c: model.safety_factor,
                 });
@@ -465,8 +479,11 @@ impl Model {
             }
             None => {
                 model.dt_rule = format!(
-                    "Eq 28: t_c / c with c = {} for {} (t_c = {:.4e} s)",
-                    model.safety_factor, model.critical.description, model.critical.collision_time
+                    "Eq 28: {scale} / c with c = {} for {} ({scale} = {:.4e} s)",
+                    model.safety_factor,
+                    model.critical.description,
+                    model.critical.collision_time,
+                    scale = model.critical.scale
                 );
                 model.dt_stable
             }
@@ -546,7 +563,7 @@ impl Model {
     fn offer_mode(&mut self, description: &str, spring: &SpringDashpot, mass: f64) {
         let tc = spring.collision_time(mass);
         if tc < self.critical.collision_time {
-            self.critical = CriticalPair { description: description.to_string(), collision_time: tc };
+            self.critical = CriticalPair { description: description.to_string(), collision_time: tc, scale: "t_c" };
         }
         self.damped_limit.offer(|| description.to_string(), spring, mass, self.damping_velocity);
     }

@@ -296,7 +296,10 @@ fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&
     put("safety_factor", m.safety_factor.to_string());
     put("mass_scale", m.mass_scale.to_string());
     put("stokes_time_floor_s", m.stokes_time_floor.map_or("none".into(), |t| format!("{t:e}")));
-    put("critical_pair", format!("{} (t_c = {:e} s)", m.critical.description, m.critical.collision_time));
+    put(
+        "critical_pair",
+        format!("{} ({} = {:e} s)", m.critical.description, m.critical.scale, m.critical.collision_time),
+    );
     put("dt_rule", m.dt_rule.clone());
     put(
         "damped_contact_limit",
