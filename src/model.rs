@@ -41,11 +41,13 @@ pub const WALL_TIME_SCALE: f64 = 10.0;
 /// over a Debye length 1 / kappa, with just the speed to pass its top, sqrt(2 E_b / m_eff),
 /// moves sqrt(2) omega dt Debye lengths per step there (omega = sqrt(kappa F_EDL(0) / m_eff),
 /// the wall's frequency), so the error of a crossing is set by the radians per step alone.
-/// Issue 25's pair repulsive at contact (`tests/hard_cases.rs`, psi = 0.2 V) over approach
-/// speeds of 0.03-0.2 m/s and 16 entrance phases each leaves with up to 1.107 times its
-/// kinetic energy at one radian per step, 1.012 at half a radian, 1.0075 at 0.4 and 1.0015 at
-/// a third (converged: 0.99 at the barrier's top, 0.92 at 0.1 m/s); BENCHMARKS.md,
-/// "Reliability", has the table and its script.
+/// Velocity Verlet over a sech^2 barrier changes the energy by up to 25 % at one radian per
+/// step, 1.8 % at half a radian and 0.04 % at a third (`physics::stability`'s test
+/// `verlet_crosses_a_barrier_within_a_tenth_of_a_percent_at_a_third_of_a_radian_per_step`);
+/// issue 25's pair repulsive at contact (`configs/hard/repulsive-at-contact.toml`, psi = 0.2
+/// V), at 1-50 cm/s each and four entrance phases, leaves with up to 1.19 times its kinetic
+/// energy at one radian, 1.014 at half a radian and 1.001 at a third (`bench/wall-crossing.py`,
+/// BENCHMARKS.md "Reliability").
 pub const CROSSING_WALL_TIME_SCALE: f64 = 10.0 / 3.0;
 /// The wall's time scale times kappa v for a pair approaching at v [-]: at c = 10 a step that
 /// moves the pair sqrt(2) / 3 of a Debye length, the third of a radian of
@@ -151,12 +153,18 @@ impl Interaction {
     /// sqrt(m_eff / k) for one fast enough, and in between [`CROSSING_DEBYE_LENGTHS`] / (kappa
     /// v).
     pub fn wall(&self, approach: f64) -> Option<(f64, f64, f64)> {
+        self.wall_with_radians(approach).map(|(gap, k, tw, _)| (gap, k, tw))
+    }
+
+    /// [`Interaction::wall`] with the radians of the wall's oscillation per step at c = 10.
+    pub fn wall_with_radians(&self, approach: f64) -> Option<(f64, f64, f64, f64)> {
         let law = self.adhesion?;
         let kappa = law.bare.double_layer?.kappa;
         let (gap, k) = steepest_wall(&law.bare, law.cutoff)?;
         let period = (self.effective_mass / k).sqrt();
         let crossing = CROSSING_DEBYE_LENGTHS / (kappa * approach);
-        Some((gap, k, crossing.clamp(CROSSING_WALL_TIME_SCALE * period, WALL_TIME_SCALE * period)))
+        let scale = crossing.clamp(CROSSING_WALL_TIME_SCALE * period, WALL_TIME_SCALE * period);
+        Some((gap, k, scale, scale / (WALL_TIME_SCALE * period)))
     }
 
     /// The shortest time scale of the pair approaching at up to `approach` [m/s] [s]: the
@@ -382,8 +390,7 @@ impl Model {
                                 model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
                             }
                         }
-                        let wall = c.wall(model.approach_speed).map(|(gap, k, tw)| {
-                            let radians = tw / (WALL_TIME_SCALE * (c.effective_mass / k).sqrt());
+                        let wall = c.wall_with_radians(model.approach_speed).map(|(gap, k, tw, radians)| {
                             let at = format!(
                                 "{radians:.2} radians per step at c = 10 for approaches up to {:.2e} m/s",
                                 model.approach_speed
@@ -707,6 +714,27 @@ impl Model {
 mod tests {
     use super::*;
     use crate::physics::GapLaw;
+
+    /// The wall's step against the approach speed: one radian for a pair too slow to reach the
+    /// barrier's top, a third at its top speed sqrt(2) omega / kappa and beyond, and in between
+    /// sqrt(2) / 3 Debye lengths per step at c = 10 (the paper's 0.8 um clinker pair).
+    #[test]
+    fn the_wall_takes_a_third_of_a_radian_from_the_speed_that_crosses_its_top() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml"));
+        let model = Model::new(&Scene::load(path).unwrap()).unwrap();
+        let pair = model.contact(0, 0, 0.8e-6, 0.8e-6).unwrap();
+        let kappa = pair.adhesion.unwrap().bare.double_layer.unwrap().kappa;
+        let (_, k, _, _) = pair.wall_with_radians(0.0).unwrap();
+        let top = 2f64.sqrt() * (k / pair.effective_mass).sqrt() / kappa;
+        let radians = |v: f64| pair.wall_with_radians(v).unwrap().3;
+        assert_eq!(radians(0.0), 1.0);
+        assert_eq!(radians(top / 4.0), 1.0);
+        assert!((radians(top / 2.0) - 2.0 / 3.0).abs() < 1e-12, "{}", radians(top / 2.0));
+        assert!((radians(top) - 1.0 / 3.0).abs() < 1e-12, "{}", radians(top));
+        assert!((radians(10.0 * top) - 1.0 / 3.0).abs() < 1e-15, "{}", radians(10.0 * top));
+        // Settling at the Stokes speed of the largest sphere is far too slow to cross it.
+        assert!(model.approach_speed < 1e-3 && model.approach_speed < top / 3.0, "{}", model.approach_speed);
+    }
 
     /// The paper's three materials: unlike pairs and unequal radii, both ways round.
     #[test]

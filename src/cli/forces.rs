@@ -1,7 +1,7 @@
 //! `cemdem forces`: the laws of one pair, as the engine evaluates them.
 
 use anyhow::{Context, Result, bail};
-use cemdem::model::{Model, WALL_TIME_SCALE};
+use cemdem::model::Model;
 use cemdem::physics::GapLaw;
 use cemdem::physics::constants::{NM, UM};
 use cemdem::physics::drag::stokes_coefficient;
@@ -113,8 +113,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         if let Some((gap, k, tw)) = inter.well() {
             println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
         }
-        if let Some((gap, k, tw)) = inter.wall(model.approach_speed) {
-            let radians = tw / (WALL_TIME_SCALE * (inter.effective_mass / k).sqrt());
+        if let Some((gap, k, tw, radians)) = inter.wall_with_radians(model.approach_speed) {
             println!(
                 "steepest wall   at {:.4} nm, k = {k:.4e} N/m, time scale {tw:.4e} s ({radians:.2} radians per step at c = 10: approaches up to {:.3e} m/s)",
                 gap / NM,
