@@ -565,6 +565,27 @@ impl Model {
         ))
     }
 
+    /// A warning when dt exceeds Eq 28's bound or the damped contact's stability limit, which
+    /// only `time.allow_unstable_dt` (or a resumed recording's own step) lets a run take.
+    pub fn forced_step_warning(&self) -> Option<String> {
+        let (eq28, integrator) = (self.dt > self.dt_stable, self.dt > self.damped_limit.step);
+        if !(eq28 || integrator) {
+            return None;
+        }
+        let bound = if eq28 {
+            format!(
+                "{:.4e} s, {} / c with c = {} for {}",
+                self.dt_stable, self.critical.scale, self.safety_factor, self.critical.description
+            )
+        } else {
+            format!(
+                "{:.4e} s, the stability limit of the damped contact of {}",
+                self.damped_limit.step, self.damped_limit.description
+            )
+        };
+        Some(format!("dt = {:.4e} s exceeds the stable step {bound}: the run may blow up or create energy", self.dt))
+    }
+
     /// Offers a tangential mode's oscillator to the time-step rules: its half period to Eq 28's
     /// shortest time scale, its stability to the integrator's bound.
     fn offer_mode(&mut self, description: &str, spring: &SpringDashpot, mass: f64) {

@@ -152,7 +152,10 @@ pub fn run(
         archive,
         live,
     )?;
-    for warning in sim.model.rebound_warning().into_iter().chain(sim.model.cluster_warning()) {
+    let model = &sim.model;
+    let warnings: Vec<String> =
+        model.forced_step_warning().into_iter().chain(model.rebound_warning()).chain(model.cluster_warning()).collect();
+    for warning in warnings {
         event(EventKind::Warning, warning, sim, archive, live)?;
     }
     let (initial, a, b) = watchdog::largest_overlap(sim);

@@ -137,6 +137,26 @@ fn resuming_reproduces_the_uninterrupted_run_bit_for_bit() {
 
 /// The committed paper states are made this way: `--resume REC --steps 0` writes a recording
 /// of REC's last frame alone, and `replay --export-start` turns a frame into a start CSV.
+/// A recording written before a time-step rule tightened resumes at its own step, with a
+/// warning: `tests/data/high-speed-impact-4cb43d0.mcap` is 3,000 steps of
+/// `configs/hard/high-speed-impact.toml` by the engine of 4cb43d0, at 4.32e-8 s, past the
+/// 2.46e-8 s that the double layer's wall now asks of a start at 0.5 m/s.
+#[test]
+fn a_recording_from_before_a_tighter_step_rule_resumes_at_its_own_step() {
+    let old = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/high-speed-impact-4cb43d0.mcap");
+    let out = common::temp_dir("resume-old").join("resumed.mcap");
+    let run = common::cemdem(&["run", "--resume", old, "--out", out.to_str().unwrap(), "--quiet", "--json"]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("dt = 4.3214e-8 s exceeds the stable step 2.4639e-8 s"), "{stderr}");
+    let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(summary["end"], "finished", "{summary}");
+    assert_eq!(frames(&out)[0].step, 3000);
+    let info = common::cemdem(&["info", out.to_str().unwrap(), "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["metadata"]["dt_s"], "4.321356711082268e-8", "{}", info["metadata"]);
+}
+
 #[test]
 fn a_last_frame_recording_and_a_start_csv_hold_the_last_frame_exactly() {
     let path = common::write_scene("last-frame", SCENE, None);

@@ -96,7 +96,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
-    for warning in model.rebound_warning().into_iter().chain(model.cluster_warning()) {
+    let warnings =
+        model.forced_step_warning().into_iter().chain(model.rebound_warning()).chain(model.cluster_warning());
+    for warning in warnings {
         eprintln!("{}: warning: {warning}", scene.path.display());
     }
     let threads = args.threads.unwrap_or_else(|| {
@@ -260,12 +262,14 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
     }
     let mut scene = Scene::load(&dir.join(name))?;
     // A resumed run goes on at the step the recording took, whatever rule chose it: the
-    // automatic step's rule may have changed since (the cluster bound's cap).
+    // rules may have changed since (the cluster bound's cap, the double layer's wall), and a
+    // step they would refuse now is the recorded run's, said as a warning.
     if scene.spec.time.dt_s.is_none()
         && let Some(dt) = recording.metadata.get("dt_s").and_then(|v| v.parse::<f64>().ok())
     {
         scene.spec.time.dt_s = Some(dt);
     }
+    scene.spec.time.allow_unstable_dt = true;
     let p = &recording.particles;
     let seeded = (0..p.len())
         .map(|i| Seeded {
