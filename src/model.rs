@@ -565,9 +565,15 @@ impl Model {
         ))
     }
 
+    /// Every warning a run gives at its start about its step: past a bound, a distorted
+    /// restitution, a close-packed cluster that could flip.
+    pub fn step_warnings(&self) -> Vec<String> {
+        self.forced_step_warning().into_iter().chain(self.rebound_warning()).chain(self.cluster_warning()).collect()
+    }
+
     /// A warning when dt exceeds Eq 28's bound or the damped contact's stability limit, which
     /// only `time.allow_unstable_dt` (or a resumed recording's own step) lets a run take.
-    pub fn forced_step_warning(&self) -> Option<String> {
+    fn forced_step_warning(&self) -> Option<String> {
         let (eq28, integrator) = (self.dt > self.dt_stable, self.dt > self.damped_limit.step);
         if !(eq28 || integrator) {
             return None;

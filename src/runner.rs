@@ -152,10 +152,7 @@ pub fn run(
         archive,
         live,
     )?;
-    let model = &sim.model;
-    let warnings: Vec<String> =
-        model.forced_step_warning().into_iter().chain(model.rebound_warning()).chain(model.cluster_warning()).collect();
-    for warning in warnings {
+    for warning in sim.model.step_warnings() {
         event(EventKind::Warning, warning, sim, archive, live)?;
     }
     let (initial, a, b) = watchdog::largest_overlap(sim);

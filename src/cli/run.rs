@@ -96,9 +96,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
-    let warnings =
-        model.forced_step_warning().into_iter().chain(model.rebound_warning()).chain(model.cluster_warning());
-    for warning in warnings {
+    for warning in model.step_warnings() {
         eprintln!("{}: warning: {warning}", scene.path.display());
     }
     let threads = args.threads.unwrap_or_else(|| {

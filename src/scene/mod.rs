@@ -157,7 +157,6 @@ fn find_material(materials: &[Material], name: &str) -> Option<usize> {
         .or_else(|| name.parse::<usize>().ok().filter(|&i| i >= 1 && i <= materials.len()).map(|i| i - 1))
 }
 
-/// The dotted key of the TOML table or assignment on the line holding byte `offset`.
 /// The key a parse error at `span` of `source` is about. A missing field is reported at the
 /// table that lacks it, or at the whole file for the top level, whose first line may be a
 /// comment or another table's header: its key is that table's name and the field's.
@@ -175,6 +174,7 @@ fn error_key(source: &str, span: std::ops::Range<usize>, message: &str) -> Strin
     }
 }
 
+/// The dotted key of the TOML table or assignment on the line holding byte `offset`.
 fn key_at(source: &str, offset: usize) -> String {
     let offset = offset.min(source.len());
     let start = source[..offset].rfind('\n').map_or(0, |i| i + 1);
