@@ -4,8 +4,8 @@
 at a range of speeds, each entering at four phases of a step (the first sphere moved 0, 0.03,
 0.06 and 0.09 nm further away). For each speed and time step, the range of the kinetic energy
 after the collision over the energy before. The steps: explicit ones at one radian and half
-a radian of the wall's oscillation per step (k = 298 N/m, m_eff =
-5.47e-14 kg: sqrt(m_eff / k) = 1.3545e-8 s), the automatic one, and a tenth of the
+a radian of the wall's oscillation per step (sqrt(m_eff / k), read from `cemdem forces`:
+1.3545e-8 s for k = 298 N/m and m_eff = 5.47e-14 kg), the automatic one, and a tenth of the
 automatic one, the converged reference.
 
     python3 bench/wall-crossing.py [--cemdem target/release/cemdem]
@@ -23,7 +23,17 @@ import tempfile
 SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "configs", "hard", "repulsive-at-contact.toml")
 
 RADIUS = 2e-6
-WALL_PERIOD = 1.3545e-8  # sqrt(m_eff / k) of the wall [s]
+
+
+def wall_period(cemdem):
+    """sqrt(m_eff / k) of the pair's steepest wall [s], from `cemdem forces`."""
+    out = subprocess.run([cemdem, "forces", SCENE, "--pair", "1,1", "--radii", "2,2"],
+                         check=True, capture_output=True, text=True).stdout
+    lines = out.splitlines()
+    m_eff = float(next(l for l in lines if l.startswith("m_eff")).split()[1])
+    wall = next(l for l in lines if l.startswith("steepest wall")).split()
+    k = float(wall[wall.index("k") + 2])
+    return math.sqrt(m_eff / k)
 
 
 def run(cemdem, folder, speed, offset, dt):
@@ -53,12 +63,13 @@ def main():
         print("| speed of each [m/s] | automatic step [s] | " + " | ".join(names) + " |")
         print("| ---: " * (len(names) + 2) + "|")
         offsets = (0.0, 3e-11, 6e-11, 9e-11)
+        period = wall_period(args.cemdem)
         for v in speeds:
             # The automatic step depends on the start's speed (model::CROSSING_DEBYE_LENGTHS).
             automatic = [run(args.cemdem, folder, v, o, None) for o in offsets]
             auto_dt = 3.2e-5 / automatic[0][1]
             cells = []
-            for dt in (WALL_PERIOD, 0.5 * WALL_PERIOD, None, 0.1 * auto_dt):
+            for dt in (period, 0.5 * period, None, 0.1 * auto_dt):
                 ratios = [r for r, _ in automatic] if dt is None else [run(args.cemdem, folder, v, o, dt)[0] for o in offsets]
                 cells.append(f"{min(ratios):.4f}-{max(ratios):.4f}")
             print(f"| {v:g} | {auto_dt:.3e} | " + " | ".join(cells) + " |", flush=True)

@@ -130,6 +130,19 @@ impl DampedLimit {
     }
 }
 
+/// The double layer's steepest wall between contact and cutoff, as the time step sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wall {
+    /// Where it is steepest [m].
+    pub gap: f64,
+    /// Its stiffness there, dF_adh/dd [N/m].
+    pub stiffness: f64,
+    /// The time scale Eq 28's c divides, as it does t_c [s].
+    pub time_scale: f64,
+    /// Radians of the wall's oscillation sqrt(k / m_eff) per step at c = 10 [-].
+    pub radians: f64,
+}
+
 /// The interaction of one pair of particles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interaction {
@@ -147,24 +160,18 @@ impl Interaction {
     }
 
     /// The steepest wall between contact and cutoff, if the double layer makes one, for a pair
-    /// approaching at up to `approach` [m/s]: (gap [m], stiffness [N/m], time scale [s], which
-    /// Eq 28's c divides as it does t_c). The time scale is [`WALL_TIME_SCALE`] sqrt(m_eff / k)
-    /// for a pair too slow to cross the wall within a step, [`CROSSING_WALL_TIME_SCALE`]
-    /// sqrt(m_eff / k) for one fast enough, and in between [`CROSSING_DEBYE_LENGTHS`] / (kappa
-    /// v).
-    pub fn wall(&self, approach: f64) -> Option<(f64, f64, f64)> {
-        self.wall_with_radians(approach).map(|(gap, k, tw, _)| (gap, k, tw))
-    }
-
-    /// [`Interaction::wall`] with the radians of the wall's oscillation per step at c = 10.
-    pub fn wall_with_radians(&self, approach: f64) -> Option<(f64, f64, f64, f64)> {
+    /// approaching at up to `approach` [m/s]. Its time scale is [`WALL_TIME_SCALE`]
+    /// sqrt(m_eff / k) for a pair too slow to cross the wall within a step,
+    /// [`CROSSING_WALL_TIME_SCALE`] sqrt(m_eff / k) for one fast enough, and in between
+    /// [`CROSSING_DEBYE_LENGTHS`] / (kappa v).
+    pub fn wall(&self, approach: f64) -> Option<Wall> {
         let law = self.adhesion?;
         let kappa = law.bare.double_layer?.kappa;
-        let (gap, k) = steepest_wall(&law.bare, law.cutoff)?;
-        let period = (self.effective_mass / k).sqrt();
+        let (gap, stiffness) = steepest_wall(&law.bare, law.cutoff)?;
+        let period = (self.effective_mass / stiffness).sqrt();
         let crossing = CROSSING_DEBYE_LENGTHS / (kappa * approach);
-        let scale = crossing.clamp(CROSSING_WALL_TIME_SCALE * period, WALL_TIME_SCALE * period);
-        Some((gap, k, scale, scale / (WALL_TIME_SCALE * period)))
+        let time_scale = crossing.clamp(CROSSING_WALL_TIME_SCALE * period, WALL_TIME_SCALE * period);
+        Some(Wall { gap, stiffness, time_scale, radians: time_scale / (WALL_TIME_SCALE * period) })
     }
 
     /// The shortest time scale of the pair approaching at up to `approach` [m/s] [s]: the
@@ -172,7 +179,7 @@ impl Interaction {
     pub fn time_scale(&self, approach: f64) -> f64 {
         let tc = self.contact.collision_time(self.effective_mass);
         let tc = self.well().map_or(tc, |w| tc.min(w.2));
-        self.wall(approach).map_or(tc, |w| tc.min(w.2))
+        self.wall(approach).map_or(tc, |w| tc.min(w.time_scale))
     }
 }
 
@@ -363,13 +370,7 @@ impl Model {
                             rj * 1e6
                         );
                         let tc = c.contact.collision_time(c.effective_mass);
-                        if tc < model.critical.collision_time {
-                            model.critical = CriticalPair {
-                                description: format!("{pair_name} in contact"),
-                                collision_time: tc,
-                                scale: "t_c",
-                            };
-                        }
+                        model.offer_scale(format!("{pair_name} in contact"), tc, "t_c");
                         model.damped_limit.offer(
                             || pair_name.clone(),
                             &c.contact,
@@ -390,30 +391,20 @@ impl Model {
                                 model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
                             }
                         }
-                        let wall = c.wall_with_radians(model.approach_speed).map(|(gap, k, tw, radians)| {
-                            let at = format!(
-                                "{radians:.2} radians per step at c = 10 for approaches up to {:.2e} m/s",
+                        if let Some((gap, k, half_period)) = c.well() {
+                            let description =
+                                format!("{pair_name} in the well at {:.3} nm (k = {k:.3e} N/m)", gap * 1e9);
+                            model.offer_scale(description, half_period, "the well's half period");
+                        }
+                        if let Some(w) = c.wall(model.approach_speed) {
+                            let description = format!(
+                                "{pair_name} on the double-layer wall at {:.3} nm (k = {:.3e} N/m, {:.2} radians per step at c = 10 for approaches up to {:.2e} m/s)",
+                                w.gap * 1e9,
+                                w.stiffness,
+                                w.radians,
                                 model.approach_speed
                             );
-                            (gap, k, tw, at)
-                        });
-                        let well = c.well().map(|(gap, k, tw)| (gap, k, tw, String::new()));
-                        let places = [
-                            ("in the well", "the well's half period", well),
-                            ("on the double-layer wall", "the wall's time scale", wall),
-                        ];
-                        for (place, what, scale) in places {
-                            if let Some((gap, k, tw, at)) = scale.filter(|s| s.2 < model.critical.collision_time) {
-                                let at = if at.is_empty() { at } else { format!(", {at}") };
-                                model.critical = CriticalPair {
-                                    description: format!(
-                                        "{pair_name} {place} at {:.3} nm (k = {k:.3e} N/m{at})",
-                                        gap * 1e9
-                                    ),
-                                    collision_time: tw,
-                                    scale: what,
-                                };
-                            }
+                            model.offer_scale(description, w.time_scale, "the wall's time scale");
                         }
                     }
                 }
@@ -592,13 +583,17 @@ impl Model {
         Some(format!("dt = {:.4e} s exceeds the stable step {bound}: the run may blow up or create energy", self.dt))
     }
 
+    /// Offers a time scale [s] of `scale`'s kind to Eq 28's shortest one.
+    fn offer_scale(&mut self, description: String, time_scale: f64, scale: &'static str) {
+        if time_scale < self.critical.collision_time {
+            self.critical = CriticalPair { description, collision_time: time_scale, scale };
+        }
+    }
+
     /// Offers a tangential mode's oscillator to the time-step rules: its half period to Eq 28's
     /// shortest time scale, its stability to the integrator's bound.
     fn offer_mode(&mut self, description: &str, spring: &SpringDashpot, mass: f64) {
-        let tc = spring.collision_time(mass);
-        if tc < self.critical.collision_time {
-            self.critical = CriticalPair { description: description.to_string(), collision_time: tc, scale: "t_c" };
-        }
+        self.offer_scale(description.to_string(), spring.collision_time(mass), "t_c");
         self.damped_limit.offer(|| description.to_string(), spring, mass, self.damping_velocity);
     }
 
@@ -751,9 +746,9 @@ mod tests {
         let model = Model::new(&Scene::load(path).unwrap()).unwrap();
         let pair = model.contact(0, 0, 0.8e-6, 0.8e-6).unwrap();
         let kappa = pair.adhesion.unwrap().bare.double_layer.unwrap().kappa;
-        let (_, k, _, _) = pair.wall_with_radians(0.0).unwrap();
+        let k = pair.wall(0.0).unwrap().stiffness;
         let top = 2f64.sqrt() * (k / pair.effective_mass).sqrt() / kappa;
-        let radians = |v: f64| pair.wall_with_radians(v).unwrap().3;
+        let radians = |v: f64| pair.wall(v).unwrap().radians;
         assert_eq!(radians(0.0), 1.0);
         assert_eq!(radians(top / 4.0), 1.0);
         assert!((radians(top / 2.0) - 2.0 / 3.0).abs() < 1e-12, "{}", radians(top / 2.0));

@@ -113,10 +113,13 @@ pub fn main(args: Args) -> Result<ExitCode> {
         if let Some((gap, k, tw)) = inter.well() {
             println!("well outside    at {:.4} nm, k = {k:.4e} N/m, half period {tw:.4e} s", gap / NM);
         }
-        if let Some((gap, k, tw, radians)) = inter.wall_with_radians(model.approach_speed) {
+        if let Some(w) = inter.wall(model.approach_speed) {
             println!(
-                "steepest wall   at {:.4} nm, k = {k:.4e} N/m, time scale {tw:.4e} s ({radians:.2} radians per step at c = 10: approaches up to {:.3e} m/s)",
-                gap / NM,
+                "steepest wall   at {:.4} nm, k = {:.4e} N/m, time scale {:.4e} s ({:.2} radians per step at c = 10: approaches up to {:.3e} m/s)",
+                w.gap / NM,
+                w.stiffness,
+                w.time_scale,
+                w.radians,
                 model.approach_speed
             );
         }

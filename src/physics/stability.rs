@@ -197,22 +197,35 @@ mod tests {
         assert!(half(20.0) < 0.001, "{}", half(20.0));
     }
 
+    /// Velocity Verlet carrying a unit mass from `(x, v)` under `force` (of its `potential`)
+    /// with step `dt` until `done(x, v)`: the energy after over the energy before.
+    fn verlet_energy_ratio(
+        potential: impl Fn(f64) -> f64,
+        force: impl Fn(f64) -> f64,
+        (mut x, mut v): (f64, f64),
+        dt: f64,
+        done: impl Fn(f64, f64) -> bool,
+    ) -> f64 {
+        let energy = |x: f64, v: f64| 0.5 * v * v + potential(x);
+        let before = energy(x, v);
+        let mut f = force(x);
+        while !done(x, v) {
+            v += 0.5 * dt * f;
+            x += v * dt;
+            f = force(x);
+            v += 0.5 * dt * f;
+        }
+        energy(x, v) / before
+    }
+
     /// Velocity Verlet bouncing a unit mass off the wall F = exp(-x) (kappa = 1, the double
     /// layer's form) with the energy that turns it where the wall's stiffness is 1, so that
     /// `w` = dt is radians of the wall's oscillation per step at the turning point, entering at
     /// `phase` of a step: the energy after the bounce over the energy before.
     fn exponential_wall_bounce(w: f64, phase: f64) -> f64 {
-        let energy = |x: f64, v: f64| 0.5 * v * v + (-x).exp();
-        let (mut x, mut v) = (8.0 + phase * w * 2f64.sqrt(), -(2f64.sqrt()));
-        let before = energy(x, v);
-        let mut f = (-x).exp();
-        while !(x > 8.0 && v > 0.0) {
-            v += 0.5 * w * f;
-            x += v * w;
-            f = (-x).exp();
-            v += 0.5 * w * f;
-        }
-        energy(x, v) / before
+        let wall = |x: f64| (-x).exp();
+        let start = (8.0 + phase * w * 2f64.sqrt(), -(2f64.sqrt()));
+        verlet_energy_ratio(wall, wall, start, w, |x, v| x > 8.0 && v > 0.0)
     }
 
     /// The figures behind `model::WALL_TIME_SCALE`: the largest gain of energy over 32 entrance
@@ -230,19 +243,9 @@ mod tests {
     /// of sqrt(2) per step, entering at `phase` of a step: the energy after the crossing (or
     /// the reflection) over the energy before.
     fn barrier_crossing(w: f64, speed: f64, phase: f64) -> f64 {
-        let energy = |x: f64, v: f64| 0.5 * v * v + 1.0 / x.cosh().powi(2);
-        let force = |x: f64| 2.0 * x.tanh() / x.cosh().powi(2);
         let dt = w / 2f64.sqrt();
-        let (mut x, mut v) = (-12.0 - phase * speed * dt, speed);
-        let before = energy(x, v);
-        let mut f = force(x);
-        while x.abs() < 16.0 {
-            v += 0.5 * dt * f;
-            x += v * dt;
-            f = force(x);
-            v += 0.5 * dt * f;
-        }
-        energy(x, v) / before
+        let (potential, force) = (|x: f64| 1.0 / x.cosh().powi(2), |x: f64| 2.0 * x.tanh() / x.cosh().powi(2));
+        verlet_energy_ratio(potential, force, (-12.0 - phase * speed * dt, speed), dt, |x, _| x.abs() >= 16.0)
     }
 
     /// The figures behind `model::CROSSING_WALL_TIME_SCALE`: over approach speeds from half the
