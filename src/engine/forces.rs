@@ -201,6 +201,7 @@ fn adhesion_out_of_contact(
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
+    use super::super::lanes::{load, minimum_image, store, transpose, widen};
     use super::{Domain, Kinematics, LANES, Model, NeighbourList, PairSink, adhesion_out_of_contact};
     use std::arch::x86_64::*;
     use std::ops::Range;
@@ -389,60 +390,6 @@ mod avx2 {
         }
         // SAFETY: the caller's guarantee.
         unsafe { put(k, d, inv_r, repulsion, sink) };
-    }
-
-    /// Four f64 from the start of `v`.
-    #[inline(always)]
-    fn load(v: &[f64]) -> __m256d {
-        assert!(v.len() >= LANES);
-        // SAFETY: `v` holds at least four f64; AVX2 is enabled where this is inlined.
-        unsafe { _mm256_loadu_pd(v.as_ptr()) }
-    }
-
-    /// `v[k..k + 4]`, widened (exactly) to f64.
-    ///
-    /// # Safety
-    /// `v` must hold `k + 4` values, and the CPU must have AVX2.
-    #[inline(always)]
-    unsafe fn widen(v: &[f32], k: usize) -> __m256d {
-        debug_assert!(v.len() >= k + LANES);
-        // SAFETY: the caller's guarantee.
-        unsafe { _mm256_cvtps_pd(_mm_loadu_ps(v.as_ptr().add(k))) }
-    }
-
-    #[inline(always)]
-    fn store(v: __m256d) -> [f64; LANES] {
-        let mut out = [0.0; LANES];
-        // SAFETY: four f64 fit in `out`; AVX2 is enabled where this is inlined.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
-        out
-    }
-
-    /// Rows to columns of a 4 x 4 matrix.
-    #[inline(always)]
-    fn transpose([r0, r1, r2, r3]: [__m256d; 4]) -> [__m256d; 4] {
-        // SAFETY: AVX2 is enabled where this is inlined.
-        unsafe {
-            let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
-            let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
-            [
-                _mm256_permute2f128_pd::<0x20>(t0, t2),
-                _mm256_permute2f128_pd::<0x20>(t1, t3),
-                _mm256_permute2f128_pd::<0x31>(t0, t2),
-                _mm256_permute2f128_pd::<0x31>(t1, t3),
-            ]
-        }
-    }
-
-    /// [`Domain::separation`]'s minimum image along one periodic side.
-    #[inline(always)]
-    fn minimum_image(d: __m256d, size: __m256d, half: __m256d) -> __m256d {
-        // SAFETY: AVX2 is enabled where this is inlined.
-        unsafe {
-            let above = _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(d, half), size);
-            let below = _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d, _mm256_xor_pd(half, _mm256_set1_pd(-0.0))), size);
-            _mm256_add_pd(_mm256_sub_pd(d, above), below)
-        }
     }
 }
 

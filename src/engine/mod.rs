@@ -8,6 +8,7 @@ pub mod domain;
 pub mod forces;
 pub mod history;
 pub mod integrate;
+mod lanes;
 pub mod neighbours;
 pub mod state;
 pub mod tangential;

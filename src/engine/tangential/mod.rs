@@ -24,8 +24,15 @@ use crate::physics::friction::{TangentialLaw, contact_slip, project, rolling_vel
 use glam::DVec3;
 use rayon::prelude::*;
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// Pairs per task on the parallel path.
 const BLOCK: usize = 2048;
+
+/// Pairs whose loads the one-thread path computes before adding them to their particles: the
+/// loads (72 bytes each) stay in L1 between the two.
+const PIECE: usize = 256;
 
 /// Particles per task of the rotation passes.
 const CHUNK: usize = 4096;
@@ -33,34 +40,36 @@ const CHUNK: usize = 4096;
 /// A pair's force on its first particle [N] and the torques on its first and second [N m].
 pub type PairLoad = [DVec3; 3];
 
-/// What a pair's kernel reads of its particles, besides the kinematics records.
-struct Spins<'a> {
+/// What the pair kernels read: the particles' records, the laws, the list and the box.
+struct Inputs<'a> {
+    kin: &'a [Kinematics],
+    /// The half-step velocities [m/s], which the displacements grow with.
     velocity: &'a [DVec3],
+    /// Angular velocities [rad/s].
     omega: &'a [DVec3],
+    /// The predicted end-of-step angular velocities [rad/s], which the dashpots see.
     predicted: &'a [DVec3],
-    /// `DampingVelocity::prediction`: 0 where the predicted velocities are the half-step ones.
-    prediction: f64,
+    /// Whether the dashpots see predicted velocities, not the half-step ones
+    /// (`DampingVelocity::prediction` non-zero).
+    predicts: bool,
+    model: &'a Model,
+    law: &'a TangentialLaw,
+    list: &'a NeighbourList,
+    domain: &'a Domain,
+    /// The step the displacements grow by [s] (0 when forces are evaluated without a step, at
+    /// the start of a run).
+    dt_growth: f64,
 }
 
 /// The force and torques of pair `k`, its overlap over the smaller radius (negative apart),
 /// and its state after the step (history and what the resistances gave). The normal force is
 /// the central engine's law (`forces::pair_force`): spring-dashpot minus the adhesion in
-/// contact, the shifted adhesion between contact and cutoff. In contact the resistances act at the contact point, R - delta/2 from each centre.
-/// `dt_growth` is the step the displacements grow by [s] (0 when forces are evaluated without
-/// a step, at the start of a run).
+/// contact, the shifted adhesion between contact and cutoff. In contact the resistances act at
+/// the contact point, R - delta/2 from each centre. [`avx2::pair_loads`] does the same
+/// operations, in the same order, on four pairs at once.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn pair_load(
-    kin: &[Kinematics],
-    spins: &Spins,
-    model: &Model,
-    law: &TangentialLaw,
-    list: &NeighbourList,
-    domain: &Domain,
-    dt_growth: f64,
-    k: usize,
-    pair: &mut PairState,
-) -> (PairLoad, f64) {
+fn pair_load(inputs: &Inputs, k: usize, pair: &mut PairState) -> (PairLoad, f64) {
+    let Inputs { kin, model, law, list, domain, dt_growth, .. } = *inputs;
     let (ia, ib) = (list.first[k] as usize, list.second[k] as usize);
     let (a, b) = (&kin[ia], &kin[ib]);
     let d = domain.separation(a.position(), b.position());
@@ -95,14 +104,13 @@ fn pair_load(
     pair.touching = true;
     let h = &mut pair.history;
     let (mut torque_a, mut torque_b) = (DVec3::ZERO, DVec3::ZERO);
-    let (wa, wb) = (spins.omega[ia], spins.omega[ib]);
-    let (pa, pb) = (spins.predicted[ia], spins.predicted[ib]);
+    let (wa, wb) = (inputs.omega[ia], inputs.omega[ib]);
+    let (pa, pb) = (inputs.predicted[ia], inputs.predicted[ib]);
     // With the half-step damping velocity the dashpots see the velocities the displacements
     // grow with: one evaluation serves both.
-    let predicted = spins.prediction != 0.0;
     if mu.sliding > 0.0 {
-        let grown = contact_slip(spins.velocity[ia], spins.velocity[ib], wa, wb, arm_a, arm_b, n);
-        let rate = if predicted {
+        let grown = contact_slip(inputs.velocity[ia], inputs.velocity[ib], wa, wb, arm_a, arm_b, n);
+        let rate = if inputs.predicts {
             contact_slip(a.predicted_velocity(), b.predicted_velocity(), pa, pb, arm_a, arm_b, n)
         } else {
             grown
@@ -118,7 +126,7 @@ fn pair_load(
     }
     if mu.rolling > 0.0 {
         let grown = rolling_velocity(wa, wb, r_eff, n);
-        let rate = if predicted { rolling_velocity(pa, pb, r_eff, n) } else { grown };
+        let rate = if inputs.predicts { rolling_velocity(pa, pb, r_eff, n) } else { grown };
         let out = res.rolling.force(project(h.rolling, n) + grown * dt_growth, rate, repulsive);
         h.rolling = out.displacement;
         let t = -r_eff * n.cross(out.force);
@@ -137,6 +145,39 @@ fn pair_load(
     ([force, torque_a, torque_b], overlap)
 }
 
+/// The loads of pairs `first..first + states.len()` into `out`, updating their states; returns
+/// their largest overlap over the smaller radius. Four at a time on x86-64 with AVX2 where
+/// the scene has no twisting resistance, with the same bits.
+fn pair_loads(inputs: &Inputs, first: usize, states: &mut [PairState], out: &mut [PairLoad]) -> f64 {
+    debug_assert_eq!(states.len(), out.len());
+    let (mut scalar_from, mut peak) = (0, 0.0f64);
+    #[cfg(target_arch = "x86_64")]
+    if inputs.law.particles.twisting == 0.0 && std::arch::is_x86_feature_detected!("avx2") {
+        use super::forces::LANES;
+        scalar_from = states.len() - states.len() % LANES;
+        let (s, o) = (&mut states[..scalar_from], &mut out[..scalar_from]);
+        let mu = &inputs.law.particles;
+        // SAFETY: the CPU has AVX2.
+        peak = unsafe {
+            match (mu.sliding > 0.0, mu.rolling > 0.0, inputs.predicts) {
+                (true, true, true) => avx2::pair_loads::<true, true, true>(inputs, first, s, o),
+                (true, true, false) => avx2::pair_loads::<true, true, false>(inputs, first, s, o),
+                (true, false, true) => avx2::pair_loads::<true, false, true>(inputs, first, s, o),
+                (true, false, false) => avx2::pair_loads::<true, false, false>(inputs, first, s, o),
+                (false, true, true) => avx2::pair_loads::<false, true, true>(inputs, first, s, o),
+                (false, true, false) => avx2::pair_loads::<false, true, false>(inputs, first, s, o),
+                (false, false, _) => avx2::pair_loads::<false, false, false>(inputs, first, s, o),
+            }
+        };
+    }
+    for j in scalar_from..states.len() {
+        let overlap;
+        (out[j], overlap) = pair_load(inputs, first + j, &mut states[j]);
+        peak = peak.max(overlap);
+    }
+    peak
+}
+
 /// Adds every pair's force and torques to `state` (which holds each particle's own, from the
 /// opening passes), updating the pairs' histories; `slots` is scratch for the parallel path.
 /// Returns the largest overlap over the smaller radius.
@@ -153,36 +194,39 @@ pub fn add_pair_loads(
     let State { kinematics, velocity, force, rotation, .. } = state;
     let rotation = rotation.as_mut().expect("a scene with tangential mechanics has spins");
     let Rotation { omega, predicted, torque, .. } = rotation;
-    let spins = Spins { velocity, omega, predicted, prediction: model.damping_velocity.prediction() };
+    let inputs = Inputs {
+        kin: kinematics,
+        velocity,
+        omega,
+        predicted,
+        predicts: model.damping_velocity.prediction() != 0.0,
+        model,
+        law,
+        list,
+        domain,
+        dt_growth,
+    };
     let pairs = &mut history.pairs;
     assert_eq!(pairs.len(), list.len());
-    let kin: &[Kinematics] = kinematics;
     let mut peak = 0.0f64;
     if super::forces::on_one_thread(list) {
-        for (k, pair) in pairs.iter_mut().enumerate() {
-            let ([f, ta, tb], overlap) = pair_load(kin, &spins, model, law, list, domain, dt_growth, k, pair);
-            let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-            force[a] += f.extend(0.0);
-            force[b] -= f.extend(0.0);
-            torque[a] += ta;
-            torque[b] += tb;
-            peak = peak.max(overlap);
+        let mut piece = [[DVec3::ZERO; 3]; PIECE];
+        for (c, states) in pairs.chunks_mut(PIECE).enumerate() {
+            let (first, loads) = (c * PIECE, &mut piece[..states.len()]);
+            peak = peak.max(pair_loads(&inputs, first, states, loads));
+            for (k, [f, ta, tb]) in (first..).zip(loads.iter()) {
+                let (a, b) = (list.first[k] as usize, list.second[k] as usize);
+                force[a] += f.extend(0.0);
+                force[b] -= f.extend(0.0);
+                torque[a] += *ta;
+                torque[b] += *tb;
+            }
         }
         return peak;
     }
     slots.resize(list.len(), [DVec3::ZERO; 3]);
     let blocks = slots.par_chunks_mut(BLOCK).zip(pairs.par_chunks_mut(BLOCK)).enumerate();
-    peak = blocks
-        .map(|(c, (block, states))| {
-            let mut peak = 0.0f64;
-            for (j, (slot, pair)) in block.iter_mut().zip(states).enumerate() {
-                let overlap;
-                (*slot, overlap) = pair_load(kin, &spins, model, law, list, domain, dt_growth, c * BLOCK + j, pair);
-                peak = peak.max(overlap);
-            }
-            peak
-        })
-        .reduce(|| 0.0, f64::max);
+    peak = blocks.map(|(c, (block, states))| pair_loads(&inputs, c * BLOCK, states, block)).reduce(|| 0.0, f64::max);
     let slots: &[PairLoad] = slots;
     force.par_iter_mut().zip(torque.par_iter_mut()).enumerate().with_min_len(2048).for_each(|(i, (f, t))| {
         let (mut total, mut turn) = (*f, *t);
@@ -352,5 +396,90 @@ impl WallContact {
             torque += m * n;
         }
         (force, torque)
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::engine::Simulation;
+    use crate::engine::testing::across_periodic_sides;
+    use crate::scene::Scene;
+    use crate::scene::insertion::insert;
+
+    /// Every number of a pair's state, as bits.
+    fn bits(p: &PairState) -> Vec<u64> {
+        let h = &p.history;
+        let vectors = [h.tangential, h.rolling, p.tangential_force, p.rolling_torque];
+        let mut out: Vec<u64> = vectors.iter().flat_map(|v| v.to_array()).map(f64::to_bits).collect();
+        out.extend([h.twist, p.twisting_torque, p.limit].map(f64::to_bits));
+        out.extend([p.sliding, p.touching].map(u64::from));
+        out
+    }
+
+    /// The vector kernel against the scalar one, bit for bit (loads, the pairs' states and the
+    /// largest overlap), on the adhesive bench bed with friction after 200 steps (pairs that
+    /// stick, slide, attract between contact and cutoff and are beyond it), for each set of
+    /// resistances and both damping velocities, and with the bed across periodic sides.
+    #[test]
+    fn the_vector_kernel_gives_the_bits_of_the_scalar_pair_load() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 here: the scalar kernel is the only one");
+            return;
+        }
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/bench-lammps-bed-adhesive.toml"));
+        for (sliding, rolling, damping) in
+            [(0.5, 0.1, "predicted"), (0.5, 0.1, "half_step"), (0.3, 0.0, "predicted"), (0.0, 0.1, "half_step")]
+        {
+            let overrides = [
+                format!("contact.sliding_friction={sliding}"),
+                format!("contact.rolling_friction={rolling}"),
+                format!("time.damping_velocity={damping}"),
+            ];
+            let scene = Scene::load_with(path, &overrides).unwrap();
+            let model = Model::new(&scene).unwrap();
+            let mut sim = Simulation::new(&scene, model, &insert(&scene).unwrap()).unwrap();
+            sim.advance_by(200);
+            let (state, list, model) = (&sim.state, &sim.neighbours, &sim.model);
+            let rotation = state.rotation.as_ref().unwrap();
+            let mut shifted = state.kinematics.clone();
+            let periodic = across_periodic_sides(&mut shifted, &sim.domain);
+            let (mut sticking, mut slipping) = (0, 0);
+            for (kin, domain) in [(&state.kinematics, &sim.domain), (&shifted, &periodic)] {
+                let inputs = Inputs {
+                    kin,
+                    velocity: &state.velocity,
+                    omega: &rotation.omega,
+                    predicted: &rotation.predicted,
+                    predicts: model.damping_velocity.prediction() != 0.0,
+                    model,
+                    law: model.tangential.as_ref().unwrap(),
+                    list,
+                    domain,
+                    dt_growth: model.dt,
+                };
+                let before = sim.contact_history.as_ref().unwrap().pairs.clone();
+                let (mut scalar, mut vector) = (before.clone(), before);
+                // Started off a multiple of four, so that the batches meet other neighbours.
+                let first = 1;
+                let mut loads = vec![[DVec3::ZERO; 3]; list.len() - first];
+                let peak = pair_loads(&inputs, first, &mut vector[first..], &mut loads);
+                let mut scalar_peak = 0.0f64;
+                for (k, load) in (first..).zip(&loads) {
+                    let (expected, overlap) = pair_load(&inputs, k, &mut scalar[k]);
+                    scalar_peak = scalar_peak.max(overlap);
+                    let as_bits = |l: &PairLoad| l.map(|v| v.to_array().map(f64::to_bits));
+                    assert_eq!(as_bits(load), as_bits(&expected), "pair {k}");
+                    assert_eq!(bits(&vector[k]), bits(&scalar[k]), "pair {k}");
+                    if scalar[k].touching {
+                        if scalar[k].sliding { slipping += 1 } else { sticking += 1 }
+                    }
+                }
+                assert_eq!(peak.to_bits(), scalar_peak.to_bits());
+            }
+            let apart = list.len() - (sticking + slipping) / 2;
+            assert!(sticking > 1000 && apart > 1000, "{sticking} sticking, {slipping} sliding, {apart} apart");
+            assert!(sliding == 0.0 || slipping > 10, "{slipping} sliding");
+        }
     }
 }

@@ -1,0 +1,383 @@
+#!/usr/bin/env python3
+"""What halves the packing (issue 23, item 1): the reduced scene of bench/column-study.sh
+(the paper scene's 40 x 40 x 250 um column, 1,119 particles) run with and without adhesion
+over sliding and rolling friction, the initial fill and the size distribution.
+
+    python3 bench/packing-study.py                    # everything, seeds 1-6
+    python3 bench/packing-study.py --points mus0.5-mur0.1 --seeds 1
+    python3 bench/packing-study.py --list             # the points and what each sets
+    python3 bench/packing-study.py --report           # the tables and plot from what has run
+
+Points:
+  - the grid: mu_s in {0, 0.1, 0.3, 0.5, 1.0} x mu_r in {0, 0.05, 0.1}, particles and walls
+    alike (`musX-murY`);
+  - at mu = (0, 0), (0.5, 0) and (0.5, 0.1): the fill at insertion halved and cut to a fifth
+    (`...-fill0.5`, `...-fill0.2`): the same particles in a box 2 and 5 times as tall, inserted
+    through all of it, run 2 and 5 times as long so that each particle has the same time per
+    unit of height to fall as in the 250 um box; the levels stay those of 0-250 um, where the
+    bed lies in every case;
+  - at the same three: a narrower size distribution (`...-narrow`): the log-normal sigma of
+    clinker and filler halved (0.5 -> 0.25) and the quartz drawn from 3-5 um (2-7.5 um).
+
+Each run is the column's, with its speed options (bench/column-study.sh: with adhesion the
+half Stokes time floor and the half-step damping velocity, without it the 16x floor), and the
+friction as `--set`. The error those options cost was measured without friction (BENCHMARKS
+"Speed options"); with friction it has not been measured yet, so the study's absolute values
+carry that caveat, its comparisons between points less so.
+
+Resumable at every archived frame: a run interrupted (Ctrl-C, a killed job) leaves a finished
+recording up to its last frame, and the next call continues it with `cemdem run --resume` into
+the next piece (`adhesive-1.mcap`, `adhesive-1.1.mcap`, ...), bit for bit as if it had not
+stopped. Runs at the lowest priority, one at a time (`--jobs N` for more).
+
+Writes, all committed: docs/packing-study.tsv (one row per run: both packing measures, the
+coordination with and without rattlers, the bed height, the sliding fraction, the wall time;
+rows of runs whose recordings are gone are kept), docs/packing-study.md (per point the mean
+ratio over the lowest three of seven levels with its standard error, both measures) and
+docs/packing-study.svg (the ratio against mu_s, a curve per mu_r, a panel per fill).
+"""
+import argparse
+import concurrent.futures
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+WORK = os.path.join(ROOT, "recordings", "packing-study")
+TABLE = os.path.join(ROOT, "docs", "packing-study.tsv")
+SUMMARY = os.path.join(ROOT, "docs", "packing-study.md")
+PLOT = os.path.join(ROOT, "docs", "packing-study.svg")
+BOX_HEIGHT_UM = 250.0
+DURATION_S = 4.0
+
+COLUMN = ["particles.0.count=1037", "particles.1.count=75", "particles.2.count=7",
+          "neighbours.skin_um=1.0", "watchdog.max_overlap_over_rmin=0.9"]
+# The full run's step (README "Reproducing the paper"): Eq 28's for the floor's masses.
+ADHESIVE = ["time.stokes_time_floor_s=2.04e-5", "time.dt_s=2.722026596291578e-7", "time.damping_velocity=half_step"]
+PLAIN = ["time.stokes_time_floor_s=6.53e-4", "time.dt_s=1.53e-6"]
+NARROW = ["particles.0.radius.sigma=0.25", "particles.1.radius.sigma=0.25",
+          "particles.2.radius.min_um=3.0", "particles.2.radius.max_um=5.0"]
+
+SLIDING = [0.0, 0.1, 0.3, 0.5, 1.0]
+ROLLING = [0.0, 0.05, 0.1]
+SIDE_POINTS = [(0.0, 0.0), (0.5, 0.0), (0.5, 0.1)]
+FILLS = [1.0, 0.5, 0.2]
+COLUMNS = ["point", "mu_s", "mu_r", "fill", "sizes", "seed",
+           "phi_adh", "phi_no", "ratio", "phi_adh_centre", "phi_no_centre", "ratio_centre",
+           "z_adh", "zstar_adh", "z_no", "zstar_no", "bed_um_adh", "bed_um_no",
+           "sliding_adh", "sliding_no", "wall_s_adh", "wall_s_no"]
+
+
+def point_name(mus, mur, fill=1.0, sizes="paper"):
+    name = f"mus{mus:g}-mur{mur:g}"
+    if fill != 1.0:
+        name += f"-fill{fill:g}"
+    if sizes != "paper":
+        name += f"-{sizes}"
+    return name
+
+
+def points():
+    """Every point: name -> (mu_s, mu_r, fill, sizes)."""
+    out = {}
+    for mur in ROLLING:
+        for mus in SLIDING:
+            out[point_name(mus, mur)] = (mus, mur, 1.0, "paper")
+    for mus, mur in SIDE_POINTS:
+        for fill in FILLS[1:]:
+            out[point_name(mus, mur, fill)] = (mus, mur, fill, "paper")
+        out[point_name(mus, mur, 1.0, "narrow")] = (mus, mur, 1.0, "narrow")
+    return out
+
+
+def sets(point, adhesive):
+    mus, mur, fill, sizes = point
+    height = BOX_HEIGHT_UM / fill
+    out = [f"box.size_um=[40.0, 40.0, {height:g}]", f"time.duration_s={DURATION_S / fill:g}"] + COLUMN
+    out += ADHESIVE if adhesive else PLAIN
+    if mus > 0.0:
+        out.append(f"contact.sliding_friction={mus:g}")
+    if mur > 0.0:
+        out.append(f"contact.rolling_friction={mur:g}")
+    if sizes == "narrow":
+        out += NARROW
+    return out
+
+
+def pieces(base):
+    """The recordings of one run, in order: base.mcap, base.1.mcap, ..."""
+    out, k = [], 0
+    while True:
+        path = f"{base}.mcap" if k == 0 else f"{base}.{k}.mcap"
+        if not os.path.exists(path):
+            return out
+        out.append(path)
+        k += 1
+
+
+def ended(cemdem, path):
+    info = subprocess.run([cemdem, "info", path], capture_output=True, text=True)
+    for line in info.stdout.splitlines():
+        if line.startswith("ended"):
+            return line.split()[1]
+    return None
+
+
+def run(cemdem, name, point, adhesive, seed, log):
+    """Runs (or continues) one run; returns its last piece once finished."""
+    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+    os.makedirs(os.path.dirname(base), exist_ok=True)
+    done = pieces(base)
+    while True:
+        if done and ended(cemdem, done[-1]) == "finished":
+            return done[-1]
+        # A piece that holds no frame (killed before its first) cannot be resumed from.
+        while done and ended(cemdem, done[-1]) is None:
+            os.remove(done.pop())
+        out = f"{base}.mcap" if not done else f"{base}.{len(done)}.mcap"
+        scene = "configs/paper.toml" if adhesive else "configs/paper-no-adhesion.toml"
+        cmd = ["nice", "-n", "19", cemdem, "run", "--threads", "1", "--quiet", "--out", out]
+        cmd += ["--resume", done[-1]] if done else [scene, "--set", f"seed={seed}"] + [a for s in sets(point, adhesive) for a in ("--set", s)]
+        log(" ".join(cmd))
+        t0 = time.time()
+        with open(out + ".txt", "w") as text:
+            code = subprocess.run(cmd, cwd=ROOT, stdout=text, stderr=subprocess.STDOUT).returncode
+        with open(out + ".seconds", "w") as f:
+            f.write(f"{time.time() - t0:.0f}\n")
+        done.append(out)
+        if code != 0 and ended(cemdem, out) != "finished":
+            sys.exit(f"{out}: cemdem exited with {code}; see {out}.txt")
+
+
+def measure(cemdem, path, kind):
+    out = subprocess.run([cemdem, "replay", path, "--zmin", "0", "--zmax", f"{BOX_HEIGHT_UM:g}", "--json",
+                          "--measure", kind], check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def bed_height_um(cemdem, path, bulk):
+    """The top [um] of the bed: of 2.5 um slabs, the top of the last one of the run from the
+    floor up whose exact packing is at half the lowest three levels' packing or more (the
+    slabs at the floor, which the spheres touch at points, may start below it)."""
+    out = subprocess.run([cemdem, "replay", path, "--zmin", "0", "--zmax", f"{BOX_HEIGHT_UM:g}", "--levels", "100",
+                          "--json"], check=True, capture_output=True, text=True).stdout
+    top, entered = 0.0, False
+    for slab in json.loads(out)["levels"]:
+        dense = slab["packing_density"] >= 0.5 * bulk
+        if entered and not dense:
+            break
+        if dense:
+            entered, top = True, slab["z_max_m"] * 1e6
+    return top
+
+
+def lowest3(report):
+    return sum(level["packing_density"] for level in report["levels"][:3]) / 3
+
+
+def row(cemdem, name, point, seed, adhesive_path, plain_path):
+    mus, mur, fill, sizes = point
+    values = {"point": name, "mu_s": mus, "mu_r": mur, "fill": fill, "sizes": sizes, "seed": seed}
+    for tag, path in (("adh", adhesive_path), ("no", plain_path)):
+        exact, centre = measure(cemdem, path, "exact"), measure(cemdem, path, "centre")
+        s = exact["structure"]
+        values[f"phi_{tag}"], values[f"phi_{tag}_centre"] = lowest3(exact), lowest3(centre)
+        values[f"z_{tag}"], values[f"zstar_{tag}"] = s["mean_coordination"], s["mean_coordination_without_rattlers"]
+        values[f"bed_um_{tag}"] = bed_height_um(cemdem, path, values[f"phi_{tag}"])
+        values[f"sliding_{tag}"] = s["friction"]["sliding_fraction"] if s.get("friction") else 0.0
+        values[f"wall_s_{tag}"] = wall_seconds(path)
+    values["ratio"] = values["phi_adh"] / values["phi_no"]
+    values["ratio_centre"] = values["phi_adh_centre"] / values["phi_no_centre"]
+    return values
+
+
+def wall_seconds(last_piece):
+    base = last_piece[:-len(".mcap")]
+    if base.rsplit(".", 1)[-1].isdigit():
+        base = base.rsplit(".", 1)[0]
+    total = 0
+    for p in pieces(base):
+        try:
+            total += int(open(p + ".seconds").read())
+        except (OSError, ValueError):
+            return float("nan")
+    return total
+
+
+def fmt(v):
+    if isinstance(v, float):
+        return f"{v:.4g}" if abs(v) < 100 else f"{v:.0f}"
+    return str(v)
+
+
+def read_table():
+    rows = {}
+    if os.path.exists(TABLE):
+        with open(TABLE) as f:
+            header = f.readline().rstrip("\n").split("\t")
+            for line in f:
+                cells = dict(zip(header, line.rstrip("\n").split("\t")))
+                rows[(cells["point"], int(cells["seed"]))] = cells
+    return rows
+
+
+def write_table(rows):
+    with open(TABLE, "w") as f:
+        f.write("\t".join(COLUMNS) + "\n")
+        for key in sorted(rows, key=lambda k: (list(points()).index(k[0]) if k[0] in points() else 999, k[1])):
+            f.write("\t".join(fmt(rows[key][c]) if not isinstance(rows[key][c], str) else rows[key][c]
+                              for c in COLUMNS) + "\n")
+
+
+def mean_se(values):
+    n = len(values)
+    m = sum(values) / n
+    se = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1) / n) if n > 1 else float("nan")
+    return m, se
+
+
+def summarise(rows):
+    by_point = {}
+    for (name, _), r in rows.items():
+        by_point.setdefault(name, []).append(r)
+    lines = ["# The packing study (generated by `python3 bench/packing-study.py`; do not edit)", "",
+             "The ratio of the packing with adhesion to the packing without, over the lowest three of",
+             "seven levels of 0-250 um, mean over seeds +- its standard error (exact union; centre-binned",
+             "whole spheres); then the means of the packings, of the coordination without rattlers (Z*),",
+             "the bed height, the fraction of sliding contacts and the wall time per run (this host).", "",
+             "| point | mu_s | mu_r | fill | sizes | seeds | ratio | ratio (centre) | phi adh | phi no | Z* adh | Z* no"
+             " | bed adh [um] | bed no [um] | sliding adh | sliding no | wall adh [s] | wall no [s] |",
+             "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    order = list(points())
+    summary = {}
+    for name in sorted(by_point, key=lambda n: order.index(n) if n in order else 999):
+        rs = by_point[name]
+        col = lambda c: [float(r[c]) for r in rs]
+        ratio, ratio_c = mean_se(col("ratio")), mean_se(col("ratio_centre"))
+        summary[name] = ratio
+        pm = lambda ms: f"{ms[0]:.3f} +- {ms[1]:.3f}" if not math.isnan(ms[1]) else f"{ms[0]:.3f}"
+        avg = lambda c, f="{:.3f}": f.format(sum(col(c)) / len(rs))
+        r0 = rs[0]
+        lines.append(f"| {name} | {r0['mu_s']} | {r0['mu_r']} | {r0['fill']} | {r0['sizes']} | {len(rs)} | {pm(ratio)}"
+                     f" | {pm(ratio_c)} | {avg('phi_adh')} | {avg('phi_no')} | {avg('zstar_adh', '{:.2f}')}"
+                     f" | {avg('zstar_no', '{:.2f}')} | {avg('bed_um_adh', '{:.0f}')} | {avg('bed_um_no', '{:.0f}')}"
+                     f" | {avg('sliding_adh')} | {avg('sliding_no')} | {avg('wall_s_adh', '{:.0f}')}"
+                     f" | {avg('wall_s_no', '{:.0f}')} |")
+    short = [n for n, (_, se) in summary.items() if not se <= 0.02]
+    if short:
+        lines += ["", "Standard error above the goal of 0.02 (or one seed only): " + ", ".join(short) + "."]
+    with open(SUMMARY, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return summary
+
+
+def plot(summary):
+    """The ratio against mu_s, one curve per mu_r, one panel per fill, as a plain SVG."""
+    all_points = points()
+    width, height, pad = 300, 260, 50
+    colours = {0.0: "#1b9e77", 0.05: "#d95f02", 0.1: "#7570b3"}
+    svg = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{3 * width}" height="{height}" font-family="sans-serif" font-size="11">',
+           f'<rect width="{3 * width}" height="{height}" fill="white"/>']
+    x_of = lambda mus, x0: x0 + pad + mus / 1.0 * (width - pad - 15)
+    y_of = lambda r: 20 + (1.0 - (r - 0.3) / 0.8) * (height - pad - 20)
+    for panel, fill in enumerate(FILLS):
+        x0 = panel * width
+        svg.append(f'<text x="{x0 + width / 2}" y="14" text-anchor="middle">fill {fill:g} of the paper scene\'s</text>')
+        svg.append(f'<rect x="{x0 + pad}" y="20" width="{width - pad - 15}" height="{height - pad - 20}" fill="none" stroke="black"/>')
+        for r in (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0):
+            y = y_of(r)
+            svg.append(f'<line x1="{x0 + pad}" x2="{x0 + width - 15}" y1="{y}" y2="{y}" stroke="#ddd"/>')
+            svg.append(f'<text x="{x0 + pad - 4}" y="{y + 4}" text-anchor="end">{r:.1f}</text>')
+        for mus in SLIDING:
+            svg.append(f'<text x="{x_of(mus, x0)}" y="{height - pad + 14}" text-anchor="middle">{mus:g}</text>')
+        svg.append(f'<text x="{x0 + pad + (width - pad) / 2}" y="{height - 12}" text-anchor="middle">mu_s</text>')
+        if panel == 0:
+            svg.append(f'<text x="12" y="{height / 2}" transform="rotate(-90 12 {height / 2})" text-anchor="middle">'
+                       'packing with / without adhesion</text>')
+        for mur, colour in colours.items():
+            pts = []
+            for name, (mus, r_mur, f, sizes) in all_points.items():
+                if r_mur == mur and f == fill and sizes == "paper" and name in summary:
+                    m, se = summary[name]
+                    pts.append((x_of(mus, x0), y_of(m), se))
+            pts.sort()
+            if len(pts) > 1:
+                svg.append(f'<polyline fill="none" stroke="{colour}" points="' + " ".join(f"{x:.1f},{y:.1f}" for x, y, _ in pts) + '"/>')
+            for x, y, se in pts:
+                svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3" fill="{colour}"/>')
+                if not math.isnan(se):
+                    dy = se / 0.8 * (height - pad - 20)
+                    svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
+        if panel == 0:
+            for k, (mur, colour) in enumerate(colours.items()):
+                svg.append(f'<text x="{x0 + width - 20}" y="{36 + 14 * k}" text-anchor="end" fill="{colour}">mu_r = {mur:g}</text>')
+        svg.append(f'<line x1="{x0 + pad}" x2="{x0 + width - 15}" y1="{y_of(0.5)}" y2="{y_of(0.5)}" stroke="black" stroke-dasharray="4 3"/>')
+    svg.append("</svg>")
+    with open(PLOT, "w") as f:
+        f.write("\n".join(svg) + "\n")
+
+
+def seed_list(text):
+    out = []
+    for piece in text.split(","):
+        a, _, b = piece.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--points", default="all", help="comma-separated point names, or all")
+    parser.add_argument("--seeds", default="1-6", help="as 1-6 or 1,3")
+    parser.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    parser.add_argument("--list", action="store_true", help="print the points and their --set values")
+    parser.add_argument("--report", action="store_true", help="only rebuild the tables and the plot from the recordings")
+    args = parser.parse_args()
+    cemdem = os.environ.get("CEMDEM", os.path.join(ROOT, "target", "release", "cemdem"))
+    everything = points()
+    chosen = list(everything) if args.points == "all" else args.points.split(",")
+    unknown = [p for p in chosen if p not in everything]
+    if unknown:
+        sys.exit(f"unknown points {unknown}; known: {', '.join(everything)}")
+    if args.list:
+        for name in chosen:
+            print(name, " ".join(sets(everything[name], True)[:2] + sets(everything[name], True)[len(COLUMN) + 2 + len(ADHESIVE):]))
+        return
+    if not os.path.exists(cemdem):
+        subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
+    log = lambda text: print(text, file=sys.stderr, flush=True)
+    seeds = seed_list(args.seeds)
+    jobs = [(name, adhesive, seed) for name in chosen for seed in seeds for adhesive in (True, False)]
+    finished = {}
+    if not args.report:
+        with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
+            futures = {pool.submit(run, cemdem, n, everything[n], a, s, log): (n, a, s) for n, a, s in jobs}
+            for future in concurrent.futures.as_completed(futures):
+                finished[futures[future]] = future.result()
+    rows = read_table()
+    for name in chosen:
+        for seed in seeds:
+            paths = []
+            for adhesive in (True, False):
+                key = (name, adhesive, seed)
+                if key not in finished:
+                    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+                    done = pieces(base)
+                    if done and ended(cemdem, done[-1]) == "finished":
+                        finished[key] = done[-1]
+                paths.append(finished.get(key))
+            if all(paths):
+                rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
+                log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
+    write_table(rows)
+    rows = read_table()
+    summary = summarise(rows)
+    plot(summary)
+    print(open(SUMMARY).read())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,321 @@
+//! [`super::pair_load`] four pairs at a time in AVX2 registers. The scalar kernel waits on its
+//! chain of roots and divisions (a touching pair takes five of each); here one chain serves
+//! four pairs. Every lane does the scalar kernel's operations in its order, so the bits are
+//! the same (`lanes`); the pairs of a batch that do not touch are left to the scalar kernel
+//! itself, as is a batch where none touches.
+
+use super::super::forces::LANES;
+use super::super::history::PairState;
+use super::super::lanes::{load, load3, minimum_image, store, transpose, widen};
+use super::super::state::Kinematics;
+use super::{Inputs, PairLoad, pair_load};
+use glam::DVec3;
+use std::arch::x86_64::*;
+
+/// Three components, a lane per pair.
+#[derive(Clone, Copy)]
+struct V3 {
+    x: __m256d,
+    y: __m256d,
+    z: __m256d,
+}
+
+// SAFETY (every helper below): AVX2 is enabled where they are inlined, in [`pair_loads`].
+#[inline(always)]
+fn add(a: __m256d, b: __m256d) -> __m256d {
+    unsafe { _mm256_add_pd(a, b) }
+}
+
+#[inline(always)]
+fn sub(a: __m256d, b: __m256d) -> __m256d {
+    unsafe { _mm256_sub_pd(a, b) }
+}
+
+#[inline(always)]
+fn mul(a: __m256d, b: __m256d) -> __m256d {
+    unsafe { _mm256_mul_pd(a, b) }
+}
+
+#[inline(always)]
+fn div(a: __m256d, b: __m256d) -> __m256d {
+    unsafe { _mm256_div_pd(a, b) }
+}
+
+#[inline(always)]
+fn sqrt(a: __m256d) -> __m256d {
+    unsafe { _mm256_sqrt_pd(a) }
+}
+
+#[inline(always)]
+fn splat(a: f64) -> __m256d {
+    unsafe { _mm256_set1_pd(a) }
+}
+
+#[inline(always)]
+fn neg(a: __m256d) -> __m256d {
+    unsafe { _mm256_xor_pd(a, _mm256_set1_pd(-0.0)) }
+}
+
+#[inline(always)]
+fn abs(a: __m256d) -> __m256d {
+    unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), a) }
+}
+
+/// All ones in the lanes where a > b, zero elsewhere (and where either is NaN).
+#[inline(always)]
+fn greater(a: __m256d, b: __m256d) -> __m256d {
+    unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a, b) }
+}
+
+/// `yes` in the lanes of `mask`, `no` elsewhere.
+#[inline(always)]
+fn select(mask: __m256d, yes: __m256d, no: __m256d) -> __m256d {
+    unsafe { _mm256_blendv_pd(no, yes, mask) }
+}
+
+impl V3 {
+    /// The first three of four rows transposed into components (the fourth is returned).
+    #[inline(always)]
+    fn from_rows(rows: [__m256d; 4]) -> (V3, __m256d) {
+        let [x, y, z, w] = transpose(rows);
+        (V3 { x, y, z }, w)
+    }
+
+    #[inline(always)]
+    fn add(self, o: V3) -> V3 {
+        V3 { x: add(self.x, o.x), y: add(self.y, o.y), z: add(self.z, o.z) }
+    }
+
+    #[inline(always)]
+    fn sub(self, o: V3) -> V3 {
+        V3 { x: sub(self.x, o.x), y: sub(self.y, o.y), z: sub(self.z, o.z) }
+    }
+
+    #[inline(always)]
+    fn scale(self, s: __m256d) -> V3 {
+        V3 { x: mul(self.x, s), y: mul(self.y, s), z: mul(self.z, s) }
+    }
+
+    /// glam's `DVec3::dot`: (x x' + y y') + z z'.
+    #[inline(always)]
+    fn dot(self, o: V3) -> __m256d {
+        add(add(mul(self.x, o.x), mul(self.y, o.y)), mul(self.z, o.z))
+    }
+
+    /// glam's `DVec3::cross`, term for term.
+    #[inline(always)]
+    fn cross(self, o: V3) -> V3 {
+        V3 {
+            x: sub(mul(self.y, o.z), mul(o.y, self.z)),
+            y: sub(mul(self.z, o.x), mul(o.z, self.x)),
+            z: sub(mul(self.x, o.y), mul(o.x, self.y)),
+        }
+    }
+
+    /// The lanes' vectors.
+    #[inline(always)]
+    fn lanes(self) -> [DVec3; LANES] {
+        let (x, y, z) = (store(self.x), store(self.y), store(self.z));
+        [0, 1, 2, 3].map(|l| DVec3::new(x[l], y[l], z[l]))
+    }
+}
+
+// No closure below calls an intrinsic: a closure is compiled without AVX2, and an intrinsic
+// left in one is a call per use (the kernel spent a fifth of its time in such calls).
+
+/// The four pairs' vectors of `v` at the particles `i`.
+#[inline(always)]
+fn gather(v: &[DVec3], i: &[usize; LANES]) -> V3 {
+    V3::from_rows([load3(&v[i[0]]), load3(&v[i[1]]), load3(&v[i[2]]), load3(&v[i[3]])]).0
+}
+
+/// The four particles' positions and their radii.
+#[inline(always)]
+fn positions(kin: &[Kinematics], i: &[usize; LANES]) -> (V3, __m256d) {
+    V3::from_rows([
+        load(&kin[i[0]].position),
+        load(&kin[i[1]].position),
+        load(&kin[i[2]].position),
+        load(&kin[i[3]].position),
+    ])
+}
+
+/// The four particles' predicted velocities.
+#[inline(always)]
+fn predicted_velocities(kin: &[Kinematics], i: &[usize; LANES]) -> V3 {
+    let v = |l: usize| &kin[i[l]].predicted_velocity;
+    V3::from_rows([load(v(0)), load(v(1)), load(v(2)), load(v(3))]).0
+}
+
+/// The displacements `field` of the four pairs' states.
+#[inline(always)]
+fn displacements(states: &[PairState], field: fn(&PairState) -> &DVec3) -> V3 {
+    V3::from_rows([
+        load3(field(&states[0])),
+        load3(field(&states[1])),
+        load3(field(&states[2])),
+        load3(field(&states[3])),
+    ])
+    .0
+}
+
+/// `physics::friction::project`.
+#[inline(always)]
+fn project(xi: V3, n: V3) -> V3 {
+    let flat = xi.sub(n.scale(xi.dot(n)));
+    let (before, after) = (xi.dot(xi), flat.dot(flat));
+    // SAFETY: as for the helpers.
+    let positive = unsafe { _mm256_and_pd(greater(after, _mm256_setzero_pd()), sqrt(div(before, after))) };
+    flat.scale(positive)
+}
+
+/// `physics::friction::contact_slip`.
+#[inline(always)]
+fn contact_slip(va: V3, vb: V3, wa: V3, wb: V3, arm_a: __m256d, arm_b: __m256d, n: V3) -> V3 {
+    let relative = va.sub(vb).add(wa.scale(arm_a).add(wb.scale(arm_b)).cross(n));
+    relative.sub(n.scale(relative.dot(n)))
+}
+
+/// `physics::friction::rolling_velocity`.
+#[inline(always)]
+fn rolling_velocity(wa: V3, wb: V3, effective_radius: __m256d, n: V3) -> V3 {
+    n.cross(wa.sub(wb)).scale(effective_radius)
+}
+
+/// `physics::friction::Slider::force`: (force, displacement, the lanes that slide).
+#[inline(always)]
+fn slider(
+    stiffness: __m256d,
+    damping: __m256d,
+    coefficient: __m256d,
+    xi: V3,
+    w: V3,
+    normal: __m256d,
+) -> (V3, V3, __m256d) {
+    let trial = xi.scale(neg(stiffness)).sub(w.scale(damping));
+    let limit = mul(coefficient, abs(normal));
+    let squared = trial.dot(trial);
+    let sliding = greater(squared, mul(limit, limit));
+    let one = splat(1.0);
+    let scale = select(sliding, div(limit, sqrt(squared)), one);
+    let displacement = xi.scale(scale).add(w.scale(mul(sub(scale, one), div(damping, stiffness))));
+    (trial.scale(scale), displacement, sliding)
+}
+
+/// [`super::pair_load`] for pairs `first..first + states.len()`, four at a time, their loads
+/// into `out`; returns their largest overlap over the smaller radius. `SLIDING` and
+/// `ROLLING` say which resistances the particles' contacts have (none twists), `PREDICTED`
+/// that the dashpots see the predicted velocities. `states.len()` is a multiple of four.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICTED: bool>(
+    inputs: &Inputs,
+    first: usize,
+    states: &mut [PairState],
+    out: &mut [PairLoad],
+) -> f64 {
+    let Inputs { kin, model: _, law, list, domain, dt_growth, .. } = *inputs;
+    assert!(states.len() % LANES == 0 && out.len() == states.len());
+    assert!(law.particles.twisting == 0.0);
+    let p = &list.params;
+    let end = first + states.len();
+    assert!(list.first.len() >= end && list.second.len() >= end);
+    assert!(p.stiffness.len() >= end && p.damping.len() >= end);
+    assert!(p.adhesion_in_contact.len() >= end && p.inverse_smaller_radius.len() >= end);
+    let (size_x, size_y) = (splat(domain.size.x), splat(domain.size.y));
+    let (half_x, half_y) = (splat(0.5 * domain.size.x), splat(0.5 * domain.size.y));
+    let zero = _mm256_setzero_pd();
+    let uniform = list.uniform_contact();
+    let mu = &law.particles;
+    let (mu_s, mu_r, dt) = (splat(mu.sliding), splat(mu.rolling), splat(dt_growth));
+    let (ts, td) = (splat(law.tangential_stiffness_ratio), splat(law.tangential_damping_ratio));
+    let (rs, rd) = (splat(law.rolling_stiffness_ratio), splat(law.rolling_damping_ratio));
+    let mut peak = zero;
+    for j in (0..states.len()).step_by(LANES) {
+        let k = first + j;
+        let (f, s) = (&list.first[k..k + LANES], &list.second[k..k + LANES]);
+        let ia = [f[0] as usize, f[1] as usize, f[2] as usize, f[3] as usize];
+        let ib = [s[0] as usize, s[1] as usize, s[2] as usize, s[3] as usize];
+        let ((pos_a, ra), (pos_b, rb)) = (positions(kin, &ia), positions(kin, &ib));
+        let mut d = pos_b.sub(pos_a);
+        if domain.periodic_sides {
+            d.x = minimum_image(d.x, size_x, half_x);
+            d.y = minimum_image(d.y, size_y, half_y);
+        }
+        let r = sqrt(d.dot(d));
+        let gap = sub(r, add(ra, rb));
+        // SAFETY: pairs `k..k + 4` are in every parameter array (checked above).
+        let overlap = mul(neg(gap), unsafe { widen(&p.inverse_smaller_radius, k) });
+        // A NaN ratio keeps the peak, as in the scalar kernel's f64::max.
+        peak = _mm256_max_pd(overlap, peak);
+        // The scalar kernel's `gap >= 0.0` is false for a NaN gap: such a lane touches.
+        let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGE_UQ>(gap, zero)) as usize;
+        if touching != 0 {
+            let n = d.scale(div(splat(1.0), r));
+            let (kn, gn) = match uniform {
+                Some((k, g)) => (splat(k), splat(g)),
+                // SAFETY: as for `overlap`.
+                None => unsafe { (widen(&p.stiffness, k), widen(&p.damping, k)) },
+            };
+            let (pv_a, pv_b) = (predicted_velocities(kin, &ia), predicted_velocities(kin, &ib));
+            let approach = pv_a.sub(pv_b).dot(n);
+            let repulsive = add(mul(kn, neg(gap)), mul(gn, approach));
+            // SAFETY: as for `overlap`.
+            let adhesion = unsafe { widen(&p.adhesion_in_contact, k) };
+            let mut force = n.scale(neg(sub(repulsive, adhesion)));
+            let half = splat(0.5);
+            let (arm_a, arm_b) = (add(ra, mul(half, gap)), add(rb, mul(half, gap)));
+            let r_eff = if ROLLING { div(mul(ra, rb), add(ra, rb)) } else { zero };
+            let zeros = V3 { x: zero, y: zero, z: zero };
+            let (mut torque_a, mut torque_b) = (zeros, zeros);
+            let (wa, wb) = (gather(inputs.omega, &ia), gather(inputs.omega, &ib));
+            let (pa, pb) =
+                if PREDICTED { (gather(inputs.predicted, &ia), gather(inputs.predicted, &ib)) } else { (wa, wb) };
+            let batch = &states[j..j + LANES];
+            let mut tangential = None;
+            if SLIDING {
+                let (va, vb) = (gather(inputs.velocity, &ia), gather(inputs.velocity, &ib));
+                let grown = contact_slip(va, vb, wa, wb, arm_a, arm_b, n);
+                let rate = if PREDICTED { contact_slip(pv_a, pv_b, pa, pb, arm_a, arm_b, n) } else { grown };
+                let xi = project(displacements(batch, |s| &s.history.tangential), n).add(grown.scale(dt));
+                let (f, displacement, sliding) = slider(mul(ts, kn), mul(td, gn), mu_s, xi, rate, repulsive);
+                force = force.add(f);
+                let moment = n.cross(f);
+                torque_a = torque_a.add(moment.scale(arm_a));
+                torque_b = torque_b.add(moment.scale(arm_b));
+                let limit = mul(mu_s, abs(repulsive));
+                tangential = Some((f.lanes(), displacement.lanes(), _mm256_movemask_pd(sliding), store(limit)));
+            }
+            let mut rolling = None;
+            if ROLLING {
+                let grown = rolling_velocity(wa, wb, r_eff, n);
+                let rate = if PREDICTED { rolling_velocity(pa, pb, r_eff, n) } else { grown };
+                let xi = project(displacements(batch, |s| &s.history.rolling), n).add(grown.scale(dt));
+                let (f, displacement, _) = slider(mul(rs, kn), mul(rd, gn), mu_r, xi, rate, repulsive);
+                let t = n.cross(f).scale(neg(r_eff));
+                torque_a = torque_a.add(t);
+                torque_b = torque_b.sub(t);
+                rolling = Some((t.lanes(), displacement.lanes()));
+            }
+            let (force, torque_a, torque_b) = (force.lanes(), torque_a.lanes(), torque_b.lanes());
+            for l in (0..LANES).filter(|l| touching & (1 << l) != 0) {
+                let pair = &mut states[j + l];
+                pair.touching = true;
+                if let Some((f, displacement, sliding, limit)) = &tangential {
+                    pair.history.tangential = displacement[l];
+                    (pair.tangential_force, pair.sliding, pair.limit) = (f[l], sliding & (1 << l) != 0, limit[l]);
+                }
+                if let Some((t, displacement)) = &rolling {
+                    (pair.history.rolling, pair.rolling_torque) = (displacement[l], t[l]);
+                }
+                out[j + l] = [force[l], torque_a[l], torque_b[l]];
+            }
+        }
+        for l in (0..LANES).filter(|l| touching & (1 << l) == 0) {
+            out[j + l] = pair_load(inputs, k + l, &mut states[j + l]).0;
+        }
+    }
+    store(peak).into_iter().fold(0.0, f64::max)
+}
