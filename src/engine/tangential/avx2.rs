@@ -1,14 +1,15 @@
 //! [`super::pair_load`] four pairs at a time in AVX2 registers. The scalar kernel waits on its
 //! chain of roots and divisions (a touching pair takes five of each); here one chain serves
 //! four pairs. Every lane does the scalar kernel's operations in its order, so the bits are
-//! the same (`lanes`); the pairs of a batch that do not touch are left to the scalar kernel
-//! itself, as is a batch where none touches.
+//! the same (`lanes`); the adhesion between contact and cutoff is the scalar law's, lane by
+//! lane.
 
 use super::super::forces::LANES;
-use super::super::history::PairState;
+use super::super::history::{History, PairState};
 use super::super::lanes::{load, load3, minimum_image, store, transpose, widen};
 use super::super::state::Kinematics;
-use super::{Inputs, PairLoad, pair_load};
+use super::super::state::WALLS;
+use super::{Inputs, PairLoad, WALL_NORMALS, WallInputs, WallTouch};
 use glam::DVec3;
 use std::arch::x86_64::*;
 
@@ -159,6 +160,12 @@ fn displacements(states: &[PairState], field: fn(&PairState) -> &DVec3) -> V3 {
     .0
 }
 
+/// Four displacements.
+#[inline(always)]
+fn rows3(v: [&DVec3; LANES]) -> V3 {
+    V3::from_rows([load3(v[0]), load3(v[1]), load3(v[2]), load3(v[3])]).0
+}
+
 /// `physics::friction::project`.
 #[inline(always)]
 fn project(xi: V3, n: V3) -> V3 {
@@ -200,6 +207,26 @@ fn slider(
     let scale = select(sliding, div(limit, sqrt(squared)), one);
     let displacement = xi.scale(scale).add(w.scale(mul(sub(scale, one), div(damping, stiffness))));
     (trial.scale(scale), displacement, sliding)
+}
+
+/// The adhesion [N] of pairs `k..k + 4` between contact and cutoff (the lanes of `within`) at
+/// `gap` [m], zero in the others. Out of line: few batches have such a pair.
+#[inline(never)]
+fn attractions(inputs: &Inputs, k: usize, within: usize, gap: [f64; LANES]) -> [f64; LANES] {
+    let (kin, list, p) = (inputs.kin, inputs.list, &inputs.list.params);
+    let mut out = [0.0; LANES];
+    for l in (0..LANES).filter(|l| within & (1 << l) != 0) {
+        let (a, b) = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
+        out[l] = inputs.model.adhesion_out_of_contact(
+            a.material(),
+            b.material(),
+            a.radius(),
+            b.radius(),
+            p.shift[k + l],
+            gap[l],
+        );
+    }
+    out
 }
 
 /// [`super::pair_load`] for pairs `first..first + states.len()`, four at a time, their loads
@@ -252,8 +279,23 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
         peak = _mm256_max_pd(overlap, peak);
         // The scalar kernel's `gap >= 0.0` is false for a NaN gap: such a lane touches.
         let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGE_UQ>(gap, zero)) as usize;
+        let n = d.scale(div(splat(1.0), r));
+        if touching != 0b1111 {
+            let cutoff = load(&p.cutoff[k..k + LANES]);
+            let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(gap, zero);
+            let within = _mm256_movemask_pd(_mm256_and_pd(apart, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, cutoff))) as usize;
+            let attraction = if within == 0 { zero } else { load(&attractions(inputs, k, within, store(gap))) };
+            let forces = n.scale(attraction).lanes();
+            for l in (0..LANES).filter(|l| touching & (1 << l) == 0) {
+                // Most listed pairs do not touch: a store of the whole state for each would
+                // cost more than the rest of their evaluation.
+                if states[j + l].touching {
+                    states[j + l] = PairState::default();
+                }
+                out[j + l] = [forces[l], DVec3::ZERO, DVec3::ZERO];
+            }
+        }
         if touching != 0 {
-            let n = d.scale(div(splat(1.0), r));
             let (kn, gn) = match uniform {
                 Some((k, g)) => (splat(k), splat(g)),
                 // SAFETY: as for `overlap`.
@@ -313,9 +355,84 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
                 out[j + l] = [force[l], torque_a[l], torque_b[l]];
             }
         }
-        for l in (0..LANES).filter(|l| touching & (1 << l) == 0) {
-            out[j + l] = pair_load(inputs, k + l, &mut states[j + l]).0;
-        }
     }
     store(peak).into_iter().fold(0.0, f64::max)
+}
+
+/// [`super::wall_load`] for each of `touches`, four at a time, into `out`, updating the
+/// histories of the chunk's particles. `SLIDING` and `ROLLING` say which resistances the walls
+/// have (none twists). `touches.len()` is a multiple of four.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn wall_loads<const SLIDING: bool, const ROLLING: bool>(
+    inputs: &WallInputs,
+    touches: &[WallTouch],
+    histories: &mut [[History; WALLS]],
+    out: &mut [(DVec3, DVec3)],
+) {
+    let law = inputs.law;
+    assert!(touches.len() % LANES == 0 && out.len() == touches.len());
+    assert!(law.walls.twisting == 0.0);
+    let zero = _mm256_setzero_pd();
+    let zeros = V3 { x: zero, y: zero, z: zero };
+    let (mu_s, mu_r, growth) = (splat(law.walls.sliding), splat(law.walls.rolling), splat(inputs.growth));
+    let (ts, td) = (splat(law.tangential_stiffness_ratio), splat(law.tangential_damping_ratio));
+    let (rs, rd) = (splat(law.rolling_stiffness_ratio), splat(law.rolling_damping_ratio));
+    for e in (0..touches.len()).step_by(LANES) {
+        let t = &touches[e..e + LANES];
+        let j = [t[0].particle, t[1].particle, t[2].particle, t[3].particle];
+        let i = [inputs.first + j[0], inputs.first + j[1], inputs.first + j[2], inputs.first + j[3]];
+        let n = rows3([
+            &WALL_NORMALS[t[0].wall],
+            &WALL_NORMALS[t[1].wall],
+            &WALL_NORMALS[t[2].wall],
+            &WALL_NORMALS[t[3].wall],
+        ]);
+        let overlap = load(&[t[0].overlap, t[1].overlap, t[2].overlap, t[3].overlap]);
+        let (k, g) = (inputs.stiffness, inputs.damping);
+        let stiffness = load(&[k[i[0]], k[i[1]], k[i[2]], k[i[3]]]);
+        let damping = load(&[g[i[0]], g[i[1]], g[i[2]], g[i[3]]]);
+        let (_, radius) = positions(inputs.kin, &i);
+        let (v, vp) = (gather(inputs.velocity, &i), predicted_velocities(inputs.kin, &i));
+        let (w, wp) = (gather(inputs.omega, &j), gather(inputs.predicted, &j));
+        let repulsive = add(mul(stiffness, overlap), mul(damping, vp.dot(n)));
+        let arm = sub(radius, overlap);
+        let (mut force, mut torque) = (zeros, zeros);
+        let history = |l: usize| &histories[t[l].particle][t[l].wall];
+        let mut tangential = None;
+        if SLIDING {
+            let grown = contact_slip(v, zeros, w, zeros, arm, zero, n);
+            let rate = contact_slip(vp, zeros, wp, zeros, arm, zero, n);
+            let h =
+                rows3([&history(0).tangential, &history(1).tangential, &history(2).tangential, &history(3).tangential]);
+            let xi = project(h, n).add(grown.scale(growth));
+            let (f, displacement, _) = slider(mul(ts, stiffness), mul(td, damping), mu_s, xi, rate, repulsive);
+            force = f;
+            torque = torque.add(n.cross(f).scale(arm));
+            tangential = Some(displacement.lanes());
+        }
+        let mut rolling = None;
+        if ROLLING {
+            let grown = rolling_velocity(w, zeros, radius, n);
+            let rate = rolling_velocity(wp, zeros, radius, n);
+            let h = rows3([&history(0).rolling, &history(1).rolling, &history(2).rolling, &history(3).rolling]);
+            let xi = project(h, n).add(grown.scale(growth));
+            let (f, displacement, _) = slider(mul(rs, stiffness), mul(rd, damping), mu_r, xi, rate, repulsive);
+            torque = torque.sub(n.cross(f).scale(radius));
+            rolling = Some(displacement.lanes());
+        }
+        let (force, torque) = (force.lanes(), torque.lanes());
+        for l in 0..LANES {
+            let h = &mut histories[t[l].particle][t[l].wall];
+            if let Some(d) = &tangential {
+                h.tangential = d[l];
+            }
+            if let Some(d) = &rolling {
+                h.rolling = d[l];
+            }
+            out[e + l] = (force[l], torque[l]);
+        }
+    }
 }

@@ -269,6 +269,7 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
         .zip(touching_walls.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(c, (((((omega, predicted), torque), walls), force), touching))| {
+            let mut touches = Vec::new();
             for j in 0..omega.len() {
                 let i = c * CHUNK + j;
                 let half_kick = if kick { torque[j] * (0.5 * dt * inv_inertia[i]) } else { DVec3::ZERO };
@@ -278,21 +279,41 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
                 omega[j] += half_kick;
                 let wp = omega[j] + half_kick * prediction;
                 predicted[j] = wp;
-                let mut t = -drag[i] * wp;
                 let (x, rad) = (kin[i].position(), kin[i].radius());
                 if domain.touches_wall(x, rad) {
-                    let growth = if kick { dt } else { 0.0 };
-                    let contact = WallContact { stiffness: wk[i], damping: wg[i], radius: rad, growth };
-                    let (f, tw) =
-                        contact.all(law, domain, x, vel[i], kin[i].predicted_velocity(), omega[j], wp, &mut walls[j]);
-                    force[j] += f.extend(0.0);
-                    t += tw;
+                    wall_touches(domain, x, rad, j, &mut walls[j], &mut touches);
                     touching[j] = true;
                 } else if touching[j] {
                     walls[j] = [History::default(); WALLS];
                     touching[j] = false;
                 }
-                torque[j] = t;
+                torque[j] = -drag[i] * wp;
+            }
+            let inputs = WallInputs {
+                kin,
+                velocity: vel,
+                stiffness: wk,
+                damping: wg,
+                omega,
+                predicted,
+                first: c * CHUNK,
+                law,
+                growth: if kick { dt } else { 0.0 },
+            };
+            let mut loads = vec![(DVec3::ZERO, DVec3::ZERO); touches.len()];
+            wall_loads(&inputs, &touches, walls, &mut loads);
+            // Each particle's walls summed in their order, then added, as one sum per particle.
+            let mut rest = &loads[..];
+            for run in touches.chunk_by(|a, b| a.particle == b.particle) {
+                let (mine, others) = rest.split_at(run.len());
+                rest = others;
+                let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
+                for (df, dt) in mine {
+                    f += *df;
+                    t += *dt;
+                }
+                force[run[0].particle] += f.extend(0.0);
+                torque[run[0].particle] += t;
             }
         });
 }
@@ -305,97 +326,129 @@ pub fn kick_spins(state: &mut State, dt: f64) {
     });
 }
 
-/// One particle's contacts with the flat, infinitely heavy walls: the resistances of a pair
-/// with an infinite radius, R_eff = R, the contact point on the wall's surface, R - delta from
-/// the centre (the geometry of LAMMPS' `fix wall/gran`).
-struct WallContact {
-    stiffness: f64,
-    damping: f64,
-    radius: f64,
+/// The walls' outward normals from a particle that touches them, in the order of
+/// [`Rotation::walls`]: the floor, then the sides at x = 0, x = L_x, y = 0 and y = L_y.
+const WALL_NORMALS: [DVec3; WALLS] = [DVec3::NEG_Z, DVec3::NEG_X, DVec3::X, DVec3::NEG_Y, DVec3::Y];
+
+/// A particle's contact with a flat, infinitely heavy wall: the particle (its index in the
+/// spins' pass's chunk), the wall (an index of [`WALL_NORMALS`]) and the overlap [m].
+#[derive(Debug, Clone, Copy)]
+struct WallTouch {
+    particle: usize,
+    wall: usize,
+    overlap: f64,
+}
+
+/// Appends the walls that the particle `j` at `x` with radius `r` touches to `touches`, and
+/// clears the histories of the ones it does not.
+fn wall_touches(
+    domain: &Domain,
+    x: DVec3,
+    r: f64,
+    j: usize,
+    histories: &mut [History; WALLS],
+    touches: &mut Vec<WallTouch>,
+) {
+    let size = domain.size;
+    let distances = [x.z, x.x, size.x - x.x, x.y, size.y - x.y];
+    for (wall, distance) in distances.into_iter().enumerate() {
+        let overlap = r - distance;
+        if overlap <= 0.0 || (wall > 0 && domain.periodic_sides) {
+            // Most of a wall particle's five walls are far: no store where nothing is held.
+            if !histories[wall].is_zero() {
+                histories[wall] = History::default();
+            }
+            continue;
+        }
+        touches.push(WallTouch { particle: j, wall, overlap });
+    }
+}
+
+/// What the wall kernels read: the particles' records, their wall springs and dashpots, the
+/// spins of the pass's chunk, which starts at particle `first`, and the law.
+struct WallInputs<'a> {
+    kin: &'a [Kinematics],
+    /// The half-step velocities [m/s].
+    velocity: &'a [DVec3],
+    /// The wall contact's normal stiffness per particle [N/m].
+    stiffness: &'a [f64],
+    /// The wall contact's normal damping per particle [kg/s].
+    damping: &'a [f64],
+    omega: &'a [DVec3],
+    predicted: &'a [DVec3],
+    first: usize,
+    law: &'a TangentialLaw,
+    /// The step the displacements grow by [s].
     growth: f64,
 }
 
-impl WallContact {
-    /// The tangential forces [N] and the torques [N m] of every wall the particle at `x` touches,
-    /// with half-step and predicted velocities and spins, updating `histories`; the histories of
-    /// walls it does not touch are cleared.
-    #[allow(clippy::too_many_arguments)]
-    fn all(
-        &self,
-        law: &TangentialLaw,
-        domain: &Domain,
-        x: DVec3,
-        v: DVec3,
-        vp: DVec3,
-        w: DVec3,
-        wp: DVec3,
-        histories: &mut [History; WALLS],
-    ) -> (DVec3, DVec3) {
-        let size = domain.size;
-        let walls = [
-            (x.z, DVec3::NEG_Z),
-            (x.x, DVec3::NEG_X),
-            (size.x - x.x, DVec3::X),
-            (x.y, DVec3::NEG_Y),
-            (size.y - x.y, DVec3::Y),
-        ];
-        let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
-        for (j, &(distance, n)) in walls.iter().enumerate() {
-            let overlap = self.radius - distance;
-            if overlap <= 0.0 || (j > 0 && domain.periodic_sides) {
-                // Most of a wall particle's five walls are far: no store where nothing is held.
-                if !histories[j].is_zero() {
-                    histories[j] = History::default();
-                }
-                continue;
-            }
-            let (f, t) = self.one(law, n, overlap, v, vp, w, wp, &mut histories[j]);
-            force += f;
-            torque += t;
-        }
-        (force, torque)
+/// The tangential force [N] and the torque [N m] of a contact with a wall, with the
+/// resistances of a pair of an infinite radius, R_eff = R, and the contact point on the wall's
+/// surface, R - delta from the centre (the geometry of LAMMPS' `fix wall/gran`); updates the
+/// contact's history `h`. The dashpots see the predicted velocities. [`avx2::wall_loads`]
+/// does the same operations, in the same order, on four contacts at once.
+#[inline(always)]
+fn wall_load(inputs: &WallInputs, touch: &WallTouch, h: &mut History) -> (DVec3, DVec3) {
+    let (j, overlap, n) = (touch.particle, touch.overlap, WALL_NORMALS[touch.wall]);
+    let i = inputs.first + j;
+    let (stiffness, damping, radius) = (inputs.stiffness[i], inputs.damping[i], inputs.kin[i].radius());
+    let (v, vp, w, wp) = (inputs.velocity[i], inputs.kin[i].predicted_velocity(), inputs.omega[j], inputs.predicted[j]);
+    let mu = &inputs.law.walls;
+    let repulsive = stiffness * overlap + damping * vp.dot(n);
+    let res = inputs.law.resistances(mu, stiffness, damping, radius);
+    let arm = radius - overlap;
+    let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
+    if mu.sliding > 0.0 {
+        let grown = contact_slip(v, DVec3::ZERO, w, DVec3::ZERO, arm, 0.0, n);
+        let rate = contact_slip(vp, DVec3::ZERO, wp, DVec3::ZERO, arm, 0.0, n);
+        let out = res.sliding.force(project(h.tangential, n) + grown * inputs.growth, rate, repulsive);
+        h.tangential = out.displacement;
+        force = out.force;
+        torque += arm * n.cross(out.force);
     }
+    if mu.rolling > 0.0 {
+        let grown = rolling_velocity(w, DVec3::ZERO, radius, n);
+        let rate = rolling_velocity(wp, DVec3::ZERO, radius, n);
+        let out = res.rolling.force(project(h.rolling, n) + grown * inputs.growth, rate, repulsive);
+        h.rolling = out.displacement;
+        torque -= radius * n.cross(out.force);
+    }
+    if mu.twisting > 0.0 {
+        let (m, theta, _) = res.twisting.torque(h.twist + w.dot(n) * inputs.growth, wp.dot(n), repulsive);
+        h.twist = theta;
+        torque += m * n;
+    }
+    (force, torque)
+}
 
-    /// The tangential force and torque of one wall, whose outward normal from the particle is `n`.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn one(
-        &self,
-        law: &TangentialLaw,
-        n: DVec3,
-        overlap: f64,
-        v: DVec3,
-        vp: DVec3,
-        w: DVec3,
-        wp: DVec3,
-        h: &mut History,
-    ) -> (DVec3, DVec3) {
-        let mu = &law.walls;
-        let repulsive = self.stiffness * overlap + self.damping * vp.dot(n);
-        let res = law.resistances(mu, self.stiffness, self.damping, self.radius);
-        let arm = self.radius - overlap;
-        let (mut force, mut torque) = (DVec3::ZERO, DVec3::ZERO);
-        if mu.sliding > 0.0 {
-            let grown = contact_slip(v, DVec3::ZERO, w, DVec3::ZERO, arm, 0.0, n);
-            let rate = contact_slip(vp, DVec3::ZERO, wp, DVec3::ZERO, arm, 0.0, n);
-            let out = res.sliding.force(project(h.tangential, n) + grown * self.growth, rate, repulsive);
-            h.tangential = out.displacement;
-            force = out.force;
-            torque += arm * n.cross(out.force);
+/// [`wall_load`] of each of `touches` into `out`, updating the histories of the chunk's
+/// particles. Four at a time on x86-64 with AVX2 where the walls have no twisting resistance,
+/// with the same bits.
+fn wall_loads(
+    inputs: &WallInputs,
+    touches: &[WallTouch],
+    histories: &mut [[History; WALLS]],
+    out: &mut [(DVec3, DVec3)],
+) {
+    let mut scalar_from = 0;
+    #[cfg(target_arch = "x86_64")]
+    if inputs.law.walls.twisting == 0.0 && std::arch::is_x86_feature_detected!("avx2") {
+        use super::forces::LANES;
+        scalar_from = touches.len() - touches.len() % LANES;
+        let (t, o) = (&touches[..scalar_from], &mut out[..scalar_from]);
+        let mu = &inputs.law.walls;
+        // SAFETY: the CPU has AVX2.
+        unsafe {
+            match (mu.sliding > 0.0, mu.rolling > 0.0) {
+                (true, true) => avx2::wall_loads::<true, true>(inputs, t, histories, o),
+                (true, false) => avx2::wall_loads::<true, false>(inputs, t, histories, o),
+                (false, true) => avx2::wall_loads::<false, true>(inputs, t, histories, o),
+                (false, false) => avx2::wall_loads::<false, false>(inputs, t, histories, o),
+            }
         }
-        if mu.rolling > 0.0 {
-            let grown = rolling_velocity(w, DVec3::ZERO, self.radius, n);
-            let rate = rolling_velocity(wp, DVec3::ZERO, self.radius, n);
-            let out = res.rolling.force(project(h.rolling, n) + grown * self.growth, rate, repulsive);
-            h.rolling = out.displacement;
-            torque -= self.radius * n.cross(out.force);
-        }
-        if mu.twisting > 0.0 {
-            let (m, theta, _) = res.twisting.torque(h.twist + w.dot(n) * self.growth, wp.dot(n), repulsive);
-            h.twist = theta;
-            torque += m * n;
-        }
-        (force, torque)
+    }
+    for (touch, load) in touches[scalar_from..].iter().zip(&mut out[scalar_from..]) {
+        *load = wall_load(inputs, touch, &mut histories[touch.particle][touch.wall]);
     }
 }
 
@@ -415,6 +468,44 @@ mod tests {
         out.extend([h.twist, p.twisting_torque, p.limit].map(f64::to_bits));
         out.extend([p.sliding, p.touching].map(u64::from));
         out
+    }
+
+    /// The walls' vector kernel against their scalar one, bit for bit (loads and histories),
+    /// over every wall contact of `sim`.
+    fn walls_match(sim: &Simulation) {
+        let (state, model) = (&sim.state, &sim.model);
+        let rotation = state.rotation.as_ref().unwrap();
+        let mut histories = rotation.walls.clone();
+        let mut touches = Vec::new();
+        for (j, k) in state.kinematics.iter().enumerate() {
+            if sim.domain.touches_wall(k.position(), k.radius()) {
+                wall_touches(&sim.domain, k.position(), k.radius(), j, &mut histories[j], &mut touches);
+            }
+        }
+        let inputs = WallInputs {
+            kin: &state.kinematics,
+            velocity: &state.velocity,
+            stiffness: &state.wall_stiffness,
+            damping: &state.wall_damping,
+            omega: &rotation.omega,
+            predicted: &rotation.predicted,
+            first: 0,
+            law: model.tangential.as_ref().unwrap(),
+            growth: model.dt,
+        };
+        let (mut scalar, mut vector) = (histories.clone(), histories);
+        let mut loads = vec![(DVec3::ZERO, DVec3::ZERO); touches.len()];
+        wall_loads(&inputs, &touches, &mut vector, &mut loads);
+        let as_bits = |(f, t): (DVec3, DVec3)| [f.to_array(), t.to_array()].map(|v| v.map(f64::to_bits));
+        for (touch, load) in touches.iter().zip(&loads) {
+            let expected = wall_load(&inputs, touch, &mut scalar[touch.particle][touch.wall]);
+            assert_eq!(as_bits(*load), as_bits(expected), "{touch:?}");
+        }
+        let history_bits = |h: &History| [h.tangential.to_array(), h.rolling.to_array()].map(|v| v.map(f64::to_bits));
+        for (s, v) in scalar.iter().zip(&vector) {
+            assert_eq!(s.each_ref().map(history_bits), v.each_ref().map(history_bits));
+        }
+        assert!(touches.len() > 400, "{} wall contacts", touches.len());
     }
 
     /// The vector kernel against the scalar one, bit for bit (loads, the pairs' states and the
@@ -444,7 +535,7 @@ mod tests {
             let rotation = state.rotation.as_ref().unwrap();
             let mut shifted = state.kinematics.clone();
             let periodic = across_periodic_sides(&mut shifted, &sim.domain);
-            let (mut sticking, mut slipping) = (0, 0);
+            let (mut sticking, mut slipping, mut attracting) = (0, 0, 0);
             for (kin, domain) in [(&state.kinematics, &sim.domain), (&shifted, &periodic)] {
                 let inputs = Inputs {
                     kin,
@@ -473,12 +564,16 @@ mod tests {
                     assert_eq!(bits(&vector[k]), bits(&scalar[k]), "pair {k}");
                     if scalar[k].touching {
                         if scalar[k].sliding { slipping += 1 } else { sticking += 1 }
+                    } else if expected[0] != DVec3::ZERO {
+                        attracting += 1;
                     }
                 }
                 assert_eq!(peak.to_bits(), scalar_peak.to_bits());
             }
+            walls_match(&sim);
             let apart = list.len() - (sticking + slipping) / 2;
-            assert!(sticking > 1000 && apart > 1000, "{sticking} sticking, {slipping} sliding, {apart} apart");
+            let counts = format!("{sticking} sticking, {slipping} sliding, {attracting} attracting, {apart} apart");
+            assert!(sticking > 1000 && attracting > 100 && apart > 1000, "{counts}");
             assert!(sliding == 0.0 || slipping > 10, "{slipping} sliding");
         }
     }
