@@ -41,6 +41,7 @@ import concurrent.futures
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -122,7 +123,8 @@ def ended(cemdem, path):
     info = subprocess.run([cemdem, "info", path], capture_output=True, text=True)
     for line in info.stdout.splitlines():
         if line.startswith("ended"):
-            return line.split()[1]
+            # "finished: reached step N", "aborted: interrupted (SIGINT)", ...
+            return line.split()[1].rstrip(":")
     return None
 
 
@@ -134,6 +136,8 @@ def run(cemdem, name, point, adhesive, seed, log):
     while True:
         if done and ended(cemdem, done[-1]) == "finished":
             return done[-1]
+        if STOPPING:
+            return None
         # A piece that holds no frame (killed before its first) cannot be resumed from.
         while done and ended(cemdem, done[-1]) is None:
             os.remove(done.pop())
@@ -144,12 +148,31 @@ def run(cemdem, name, point, adhesive, seed, log):
         log(" ".join(cmd))
         t0 = time.time()
         with open(out + ".txt", "w") as text:
-            code = subprocess.run(cmd, cwd=ROOT, stdout=text, stderr=subprocess.STDOUT).returncode
-        with open(out + ".seconds", "w") as f:
-            f.write(f"{time.time() - t0:.0f}\n")
+            child = subprocess.Popen(cmd, cwd=ROOT, stdout=text, stderr=subprocess.STDOUT)
+            CHILDREN.add(child)
+            try:
+                code = child.wait()
+            finally:
+                # Stopped or not, the piece's wall time counts (a stopped piece is resumed).
+                with open(out + ".seconds", "w") as f:
+                    f.write(f"{time.time() - t0:.0f}\n")
+                CHILDREN.discard(child)
+        if STOPPING:
+            return None
         done.append(out)
-        if code != 0 and ended(cemdem, out) != "finished":
-            sys.exit(f"{out}: cemdem exited with {code}; see {out}.txt")
+        if ended(cemdem, out) != "finished":
+            sys.exit(f"{out}: cemdem exited with {code} before the run's end; see {out}.txt")
+
+
+CHILDREN = set()
+STOPPING = []
+
+
+def stop(signum, _frame):
+    """SIGTERM or SIGINT: each running cemdem is interrupted, and finishes its recording."""
+    STOPPING.append(signum)
+    for child in list(CHILDREN):
+        child.send_signal(signal.SIGINT)
 
 
 def measure(cemdem, path, kind):
@@ -349,6 +372,8 @@ def main():
     if not os.path.exists(cemdem):
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
     log = lambda text: print(text, file=sys.stderr, flush=True)
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
     seeds = seed_list(args.seeds)
     jobs = [(name, adhesive, seed) for name in chosen for seed in seeds for adhesive in (True, False)]
     finished = {}
@@ -356,7 +381,10 @@ def main():
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
             futures = {pool.submit(run, cemdem, n, everything[n], a, s, log): (n, a, s) for n, a, s in jobs}
             for future in concurrent.futures.as_completed(futures):
-                finished[futures[future]] = future.result()
+                if future.result() is not None:
+                    finished[futures[future]] = future.result()
+        if STOPPING:
+            sys.exit("stopped: the runs end at their last frames, and the next call resumes them")
     rows = read_table()
     for name in chosen:
         for seed in seeds:

@@ -140,15 +140,28 @@ fn resuming_reproduces_the_uninterrupted_run_bit_for_bit() {
 /// A recording written before a time-step rule tightened resumes at its own step, with a
 /// warning: `tests/data/high-speed-impact-4cb43d0.mcap` is 3,000 steps of
 /// `configs/hard/high-speed-impact.toml` by the engine of 4cb43d0, at 4.32e-8 s, past the
-/// 2.46e-8 s that the double layer's wall now asks of a start at 0.5 m/s.
+/// 2.46e-8 s that the double layer's wall now asks of a start at 0.5 m/s. The warning names
+/// the recording, and the copy of its scene that the run makes is gone when it ends.
 #[test]
 fn a_recording_from_before_a_tighter_step_rule_resumes_at_its_own_step() {
     let old = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/high-speed-impact-4cb43d0.mcap");
     let out = common::temp_dir("resume-old").join("resumed.mcap");
-    let run = common::cemdem(&["run", "--resume", old, "--out", out.to_str().unwrap(), "--quiet", "--json"]);
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem"))
+        .args(["run", "--resume", old, "--out", out.to_str().unwrap(), "--quiet", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Where the run re-creates the recording's scene, and must not leave it.
+    let files = std::env::temp_dir().join(format!("cemdem-resume-{}", child.id()));
+    let run = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
-    assert!(stderr.contains("dt = 4.3214e-8 s exceeds the stable step 2.4639e-8 s"), "{stderr}");
+    assert!(!files.exists(), "{} left behind", files.display());
+    assert!(
+        stderr.contains(&format!("{old}: warning: dt = 4.3214e-8 s exceeds the stable step 2.4639e-8 s")),
+        "{stderr}"
+    );
     let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(summary["end"], "finished", "{summary}");
     assert_eq!(frames(&out)[0].step, 3000);

@@ -83,21 +83,24 @@ static STOP: AtomicBool = AtomicBool::new(false);
 const SMALL_SCENE: usize = 5000;
 
 pub fn main(args: Args) -> Result<ExitCode> {
-    let (scene, seeded, resume_from) = match (&args.scene, &args.resume) {
+    // A resumed scene's files live in a directory of their own while the run lasts.
+    let (scene, seeded, resume_from, _resume_dir) = match (&args.scene, &args.resume) {
         (Some(path), None) => {
             let scene = Scene::load_with(path, &args.overrides)?;
             let seeded = insertion::insert(&scene)?;
-            (scene, seeded, None)
+            (scene, seeded, None, None)
         }
         (None, Some(rec)) => {
-            let (scene, seeded, frame) = load_resume(rec)?;
-            (scene, seeded, Some((rec.clone(), frame)))
+            let (scene, seeded, frame, dir) = load_resume(rec)?;
+            (scene, seeded, Some((rec.clone(), frame)), Some(dir))
         }
         _ => bail!("give a scene file, or --resume <recording.mcap>"),
     };
     let model = Model::new(&scene)?;
+    // A resumed scene is named by its recording: its file is a copy that the run removes.
+    let origin = args.resume.as_ref().unwrap_or(&scene.path);
     for warning in model.step_warnings() {
-        eprintln!("{}: warning: {warning}", scene.path.display());
+        eprintln!("{}: warning: {warning}", origin.display());
     }
     let threads = args.threads.unwrap_or_else(|| {
         if seeded.len() < SMALL_SCENE { 1 } else { std::thread::available_parallelism().map_or(1, |n| n.get()) }
@@ -240,8 +243,18 @@ fn default_recording_path(scene: &str) -> PathBuf {
     path
 }
 
-/// The scene, particles and last frame of a recording, the scene read from its attachment.
-fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)> {
+/// A directory removed when dropped.
+struct TemporaryDir(PathBuf);
+
+impl Drop for TemporaryDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The scene, particles and last frame of a recording, the scene read from its attachment,
+/// and the directory its files were re-created in (the run's header reads its start file).
+fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame, TemporaryDir)> {
     let (recording, frame, lost) = reader::frame_at(rec, None)?;
     if let Some(lost) = lost {
         eprintln!("warning: {lost}; resuming from the last complete frame");
@@ -249,16 +262,16 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
     let frame = frame.with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
     let (name, _) = recording.scene().with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
     // The scene and its start files are re-created beside each other, so relative paths resolve.
-    let dir = std::env::temp_dir().join(format!("cemdem-resume-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
+    let dir = TemporaryDir(std::env::temp_dir().join(format!("cemdem-resume-{}", std::process::id())));
+    std::fs::create_dir_all(&dir.0)?;
     for (file, _, data) in &recording.attachments {
-        let target = dir.join(file);
+        let target = dir.0.join(file);
         if let Some(parent) = target.parent() {
             std::fs::create_dir_all(parent)?;
         }
         std::fs::write(target, data)?;
     }
-    let mut scene = Scene::load(&dir.join(name))?;
+    let mut scene = Scene::load(&dir.0.join(name))?;
     // A resumed run goes on at the step the recording took, whatever rule chose it: the
     // rules may have changed since (the cluster bound's cap, the double layer's wall), and a
     // step they would refuse now is the recorded run's, said as a warning.
@@ -277,7 +290,7 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame)>
             velocity: frame.velocity[i],
         })
         .collect();
-    Ok((scene, seeded, frame))
+    Ok((scene, seeded, frame, dir))
 }
 
 fn run_header(scene: &Scene, sim: &Simulation, threads: usize, resumed: Option<&Path>) -> RunHeader {
