@@ -1,4 +1,5 @@
-//! [`super::pair_load`] four pairs at a time in AVX2 registers. The scalar kernel waits on its
+//! [`super::pair_load`] four pairs at a time in AVX2 registers, and [`super::wall_load`] four
+//! wall contacts at a time. The scalar kernel waits on its
 //! chain of roots and divisions (a touching pair takes five of each); here one chain serves
 //! four pairs. Every lane does the scalar kernel's operations in its order, so the bits are
 //! the same (`lanes`); the adhesion between contact and cutoff is the scalar law's, lane by
@@ -7,8 +8,7 @@
 use super::super::forces::LANES;
 use super::super::history::{History, PairState};
 use super::super::lanes::{load, load3, minimum_image, store, transpose, widen};
-use super::super::state::Kinematics;
-use super::super::state::WALLS;
+use super::super::state::{Kinematics, WALLS};
 use super::{Inputs, PairLoad, WALL_NORMALS, WallInputs, WallTouch};
 use glam::DVec3;
 use std::arch::x86_64::*;
@@ -21,7 +21,8 @@ struct V3 {
     z: __m256d,
 }
 
-// SAFETY (every helper below): AVX2 is enabled where they are inlined, in [`pair_loads`].
+// SAFETY (every helper below): AVX2 is enabled where they are inlined, in [`pair_loads`] and
+// [`wall_loads`].
 #[inline(always)]
 fn add(a: __m256d, b: __m256d) -> __m256d {
     unsafe { _mm256_add_pd(a, b) }
@@ -148,22 +149,16 @@ fn predicted_velocities(kin: &[Kinematics], i: &[usize; LANES]) -> V3 {
     V3::from_rows([load(v(0)), load(v(1)), load(v(2)), load(v(3))]).0
 }
 
-/// The displacements `field` of the four pairs' states.
-#[inline(always)]
-fn displacements(states: &[PairState], field: fn(&PairState) -> &DVec3) -> V3 {
-    V3::from_rows([
-        load3(field(&states[0])),
-        load3(field(&states[1])),
-        load3(field(&states[2])),
-        load3(field(&states[3])),
-    ])
-    .0
-}
-
 /// Four displacements.
 #[inline(always)]
 fn rows3(v: [&DVec3; LANES]) -> V3 {
     V3::from_rows([load3(v[0]), load3(v[1]), load3(v[2]), load3(v[3])]).0
+}
+
+/// The displacements `field` of the four pairs' states.
+#[inline(always)]
+fn displacements(states: &[PairState], field: fn(&PairState) -> &DVec3) -> V3 {
+    rows3([field(&states[0]), field(&states[1]), field(&states[2]), field(&states[3])])
 }
 
 /// `physics::friction::project`.
@@ -243,8 +238,8 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
     states: &mut [PairState],
     out: &mut [PairLoad],
 ) -> f64 {
-    let Inputs { kin, model: _, law, list, domain, dt_growth, .. } = *inputs;
-    assert!(states.len() % LANES == 0 && out.len() == states.len());
+    let Inputs { kin, law, list, domain, dt_growth, .. } = *inputs;
+    assert!(states.len().is_multiple_of(LANES) && out.len() == states.len());
     assert!(law.particles.twisting == 0.0);
     let p = &list.params;
     let end = first + states.len();
@@ -373,7 +368,7 @@ pub unsafe fn wall_loads<const SLIDING: bool, const ROLLING: bool>(
     out: &mut [(DVec3, DVec3)],
 ) {
     let law = inputs.law;
-    assert!(touches.len() % LANES == 0 && out.len() == touches.len());
+    assert!(touches.len().is_multiple_of(LANES) && out.len() == touches.len());
     assert!(law.walls.twisting == 0.0);
     let zero = _mm256_setzero_pd();
     let zeros = V3 { x: zero, y: zero, z: zero };

@@ -13,7 +13,9 @@
 //! the centres that makes it agree.
 //!
 //! Determinism is the central engine's: each particle's force and torque is its own terms,
-//! then its pairs' in pair-index order, on one thread or gathered from per-pair slots.
+//! then its pairs' in pair-index order, on one thread or gathered from per-pair slots. On
+//! x86-64 with AVX2 the pairs and the wall contacts go through the arithmetic four at a time
+//! ([`avx2`]) with the scalar kernels' bits, so that a machine without AVX2 computes the same.
 
 use super::domain::Domain;
 use super::history::{ContactHistory, History, PairState};
