@@ -308,7 +308,8 @@ def plot(summary):
     y_of = lambda r: 20 + (1.0 - (r - 0.3) / 0.8) * (height - pad - 20)
     for panel, fill in enumerate(FILLS):
         x0 = panel * width
-        svg.append(f'<text x="{x0 + width / 2}" y="14" text-anchor="middle">fill {fill:g} of the paper scene\'s</text>')
+        title = "the paper scene's fill at insertion (about 0.26)" if fill == 1.0 else f"{fill:g} of that fill"
+        svg.append(f'<text x="{x0 + width / 2}" y="14" text-anchor="middle">{title}</text>')
         svg.append(f'<rect x="{x0 + pad}" y="20" width="{width - pad - 15}" height="{height - pad - 20}" fill="none" stroke="black"/>')
         for r in (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0):
             y = y_of(r)
@@ -338,6 +339,8 @@ def plot(summary):
             for k, (mur, colour) in enumerate(colours.items()):
                 svg.append(f'<text x="{x0 + width - 20}" y="{36 + 14 * k}" text-anchor="end" fill="{colour}">mu_r = {mur:g}</text>')
         svg.append(f'<line x1="{x0 + pad}" x2="{x0 + width - 15}" y1="{y_of(0.5)}" y2="{y_of(0.5)}" stroke="black" stroke-dasharray="4 3"/>')
+        if panel == 0:
+            svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 13}">the paper: about 1/2</text>')
     svg.append("</svg>")
     with open(PLOT, "w") as f:
         f.write("\n".join(svg) + "\n")
