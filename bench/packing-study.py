@@ -182,10 +182,11 @@ def measure(cemdem, path, kind):
 
 
 def bed_height_um(cemdem, path, bulk):
-    """The top [um] of the bed: of 2.5 um slabs, the top of the last one of the run from the
+    """The top [um] of the bed: of 10 um slabs (a few particle diameters, so that one slab's
+    fluctuation does not end the bed), the top of the last one of the run from the
     floor up whose exact packing is at half the lowest three levels' packing or more (the
     slabs at the floor, which the spheres touch at points, may start below it)."""
-    out = subprocess.run([cemdem, "replay", path, "--zmin", "0", "--zmax", f"{BOX_HEIGHT_UM:g}", "--levels", "100",
+    out = subprocess.run([cemdem, "replay", path, "--zmin", "0", "--zmax", f"{BOX_HEIGHT_UM:g}", "--levels", "25",
                           "--json"], check=True, capture_output=True, text=True).stdout
     top, entered = 0.0, False
     for slab in json.loads(out)["levels"]:
