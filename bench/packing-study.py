@@ -94,11 +94,10 @@ def points():
     return out
 
 
-def sets(point, adhesive):
+def point_sets(point):
+    """What a point sets beyond the column's options."""
     mus, mur, fill, sizes = point
-    height = BOX_HEIGHT_UM / fill
-    out = [f"box.size_um=[40.0, 40.0, {height:g}]", f"time.duration_s={DURATION_S / fill:g}"] + COLUMN
-    out += ADHESIVE if adhesive else PLAIN
+    out = [f"box.size_um=[40.0, 40.0, {BOX_HEIGHT_UM / fill:g}]", f"time.duration_s={DURATION_S / fill:g}"]
     if mus > 0.0:
         out.append(f"contact.sliding_friction={mus:g}")
     if mur > 0.0:
@@ -106,6 +105,11 @@ def sets(point, adhesive):
     if sizes == "narrow":
         out += NARROW
     return out
+
+
+def sets(point, adhesive):
+    point_set = point_sets(point)
+    return point_set[:2] + COLUMN + (ADHESIVE if adhesive else PLAIN) + point_set[2:]
 
 
 def pieces(base):
@@ -371,7 +375,7 @@ def main():
         sys.exit(f"unknown points {unknown}; known: {', '.join(everything)}")
     if args.list:
         for name in chosen:
-            print(name, " ".join(sets(everything[name], True)[:2] + sets(everything[name], True)[len(COLUMN) + 2 + len(ADHESIVE):]))
+            print(name, " ".join(point_sets(everything[name])))
         return
     if not os.path.exists(cemdem):
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)

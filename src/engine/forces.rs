@@ -189,7 +189,7 @@ pub fn pair_force(kin: &[Kinematics], model: &Model, list: &NeighbourList, domai
 /// and cutoff, from their kinematics records (radius and material), which are in cache, where
 /// the particles' other arrays are not.
 #[inline(always)]
-fn adhesion_out_of_contact(
+pub(super) fn adhesion_out_of_contact(
     model: &Model,
     list: &NeighbourList,
     k: usize,

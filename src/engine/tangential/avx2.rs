@@ -1,11 +1,12 @@
 //! [`super::pair_load`] four pairs at a time in AVX2 registers, and [`super::wall_load`] four
 //! wall contacts at a time. The scalar kernel waits on its
-//! chain of roots and divisions (a touching pair takes five of each); here one chain serves
+//! chain of roots and divisions (a touching pair with sliding and rolling resistance takes
+//! five roots and eight divisions); here one chain serves
 //! four pairs. Every lane does the scalar kernel's operations in its order, so the bits are
 //! the same (`lanes`); the adhesion between contact and cutoff is the scalar law's, lane by
 //! lane.
 
-use super::super::forces::LANES;
+use super::super::forces::{LANES, adhesion_out_of_contact};
 use super::super::history::{History, PairState};
 use super::super::lanes::{load, load3, minimum_image, store, transpose, widen};
 use super::super::state::{Kinematics, WALLS};
@@ -208,18 +209,11 @@ fn slider(
 /// `gap` [m], zero in the others. Out of line: few batches have such a pair.
 #[inline(never)]
 fn attractions(inputs: &Inputs, k: usize, within: usize, gap: [f64; LANES]) -> [f64; LANES] {
-    let (kin, list, p) = (inputs.kin, inputs.list, &inputs.list.params);
+    let (kin, list) = (inputs.kin, inputs.list);
     let mut out = [0.0; LANES];
     for l in (0..LANES).filter(|l| within & (1 << l) != 0) {
-        let (a, b) = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
-        out[l] = inputs.model.adhesion_out_of_contact(
-            a.material(),
-            b.material(),
-            a.radius(),
-            b.radius(),
-            p.shift[k + l],
-            gap[l],
-        );
+        let pair = (&kin[list.first[k + l] as usize], &kin[list.second[k + l] as usize]);
+        out[l] = adhesion_out_of_contact(inputs.model, list, k + l, pair, gap[l]);
     }
     out
 }

@@ -18,6 +18,7 @@
 //! ([`avx2`]) with the scalar kernels' bits, so that a machine without AVX2 computes the same.
 
 use super::domain::Domain;
+use super::forces::adhesion_out_of_contact;
 use super::history::{ContactHistory, History, PairState};
 use super::neighbours::NeighbourList;
 use super::state::{Kinematics, Rotation, State, WALLS};
@@ -86,12 +87,8 @@ fn pair_load(inputs: &Inputs, k: usize, pair: &mut PairState) -> (PairLoad, f64)
         if pair.touching {
             *pair = PairState::default();
         }
-        let p = &list.params;
-        let attraction = if gap < p.cutoff[k] {
-            model.adhesion_out_of_contact(a.material(), b.material(), ra, rb, p.shift[k], gap)
-        } else {
-            0.0
-        };
+        let attraction =
+            if gap < list.params.cutoff[k] { adhesion_out_of_contact(model, list, k, (a, b), gap) } else { 0.0 };
         return ([attraction * n, DVec3::ZERO, DVec3::ZERO], overlap);
     }
     let (kn, gn) = list.contact_law(k);
