@@ -156,12 +156,6 @@ fn rows3(v: [&DVec3; LANES]) -> V3 {
     V3::from_rows([load3(v[0]), load3(v[1]), load3(v[2]), load3(v[3])]).0
 }
 
-/// The displacements `field` of the four pairs' states.
-#[inline(always)]
-fn displacements(states: &[PairState], field: fn(&PairState) -> &DVec3) -> V3 {
-    rows3([field(&states[0]), field(&states[1]), field(&states[2]), field(&states[3])])
-}
-
 /// `physics::friction::project`.
 #[inline(always)]
 fn project(xi: V3, n: V3) -> V3 {
@@ -218,10 +212,57 @@ fn attractions(inputs: &Inputs, k: usize, within: usize, gap: [f64; LANES]) -> [
     out
 }
 
-/// [`super::pair_load`] for pairs `first..first + states.len()`, four at a time, their loads
-/// into `out`; returns their largest overlap over the smaller radius. `SLIDING` and
-/// `ROLLING` say which resistances the particles' contacts have (none twists), `PREDICTED`
-/// that the dashpots see the predicted velocities. `states.len()` is a multiple of four.
+/// Pairs that [`pair_loads`] sorts at a time into touching and apart: few enough that their
+/// data stays in L1 between its two passes.
+const SORTED: usize = 256;
+
+/// Four pairs' separation from their first particles to their second `d`, its length `r`, the
+/// gap between the surfaces [m] and the radii.
+#[derive(Clone, Copy)]
+struct Geometry {
+    d: V3,
+    r: __m256d,
+    gap: __m256d,
+    ra: __m256d,
+    rb: __m256d,
+}
+
+#[inline(always)]
+fn geometry(inputs: &Inputs, ia: &[usize; LANES], ib: &[usize; LANES]) -> Geometry {
+    let (kin, domain) = (inputs.kin, inputs.domain);
+    let ((pos_a, ra), (pos_b, rb)) = (positions(kin, ia), positions(kin, ib));
+    let mut d = pos_b.sub(pos_a);
+    if domain.periodic_sides {
+        let (size_x, size_y) = (splat(domain.size.x), splat(domain.size.y));
+        d.x = minimum_image(d.x, size_x, mul(splat(0.5), size_x));
+        d.y = minimum_image(d.y, size_y, mul(splat(0.5), size_y));
+    }
+    let r = sqrt(d.dot(d));
+    Geometry { d, r, gap: sub(r, add(ra, rb)), ra, rb }
+}
+
+/// The particles of pairs `k`.
+#[inline(always)]
+fn particles(list: &[u32], k: &[usize; LANES]) -> [usize; LANES] {
+    k.map(|k| list[k] as usize)
+}
+
+/// Four pairs' entries of an f32 parameter, widened (exactly) to f64.
+#[inline(always)]
+fn parameter(v: &[f32], k: &[usize; LANES]) -> __m256d {
+    load(&k.map(|k| f64::from(v[k])))
+}
+
+/// [`super::pair_load`] for pairs `first..first + states.len()`, their loads into `out`;
+/// returns their largest overlap over the smaller radius. `SLIDING` and `ROLLING` say which
+/// resistances the particles' contacts have (none twists), `PREDICTED` that the dashpots see
+/// the predicted velocities. `states.len()` is a multiple of four.
+///
+/// Two passes over each [`SORTED`] pairs: the first finds the gaps, finishes the fours that all
+/// touch and the pairs apart, and lists the touching pairs of the other fours; the second takes
+/// those four at a time. In a settled column a third of the listed pairs are apart, and taken
+/// in list order six fours in seven would hold a touching pair and pay the resistances for all
+/// four.
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -232,120 +273,166 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
     states: &mut [PairState],
     out: &mut [PairLoad],
 ) -> f64 {
-    let Inputs { kin, law, list, domain, dt_growth, .. } = *inputs;
+    let Inputs { list, law, .. } = *inputs;
     assert!(states.len().is_multiple_of(LANES) && out.len() == states.len());
     assert!(law.particles.twisting == 0.0);
     let p = &list.params;
     let end = first + states.len();
     assert!(list.first.len() >= end && list.second.len() >= end);
-    assert!(p.stiffness.len() >= end && p.damping.len() >= end);
-    assert!(p.adhesion_in_contact.len() >= end && p.inverse_smaller_radius.len() >= end);
-    let (size_x, size_y) = (splat(domain.size.x), splat(domain.size.y));
-    let (half_x, half_y) = (splat(0.5 * domain.size.x), splat(0.5 * domain.size.y));
+    assert!(p.adhesion_in_contact.len() >= end && p.inverse_smaller_radius.len() >= end && p.cutoff.len() >= end);
     let zero = _mm256_setzero_pd();
-    let uniform = list.uniform_contact();
-    let mu = &law.particles;
-    let (mu_s, mu_r, dt) = (splat(mu.sliding), splat(mu.rolling), splat(dt_growth));
-    let (ts, td) = (splat(law.tangential_stiffness_ratio), splat(law.tangential_damping_ratio));
-    let (rs, rd) = (splat(law.rolling_stiffness_ratio), splat(law.rolling_damping_ratio));
     let mut peak = zero;
-    for j in (0..states.len()).step_by(LANES) {
-        let k = first + j;
-        let (f, s) = (&list.first[k..k + LANES], &list.second[k..k + LANES]);
-        let ia = [f[0] as usize, f[1] as usize, f[2] as usize, f[3] as usize];
-        let ib = [s[0] as usize, s[1] as usize, s[2] as usize, s[3] as usize];
-        let ((pos_a, ra), (pos_b, rb)) = (positions(kin, &ia), positions(kin, &ib));
-        let mut d = pos_b.sub(pos_a);
-        if domain.periodic_sides {
-            d.x = minimum_image(d.x, size_x, half_x);
-            d.y = minimum_image(d.y, size_y, half_y);
+    let mut touching = [0usize; SORTED];
+    for start in (0..states.len()).step_by(SORTED) {
+        let stop = (start + SORTED).min(states.len());
+        let mut count = 0;
+        for j in (start..stop).step_by(LANES) {
+            let k = first + j;
+            let pairs = [k, k + 1, k + 2, k + 3];
+            let (ia, ib) = (particles(&list.first, &pairs), particles(&list.second, &pairs));
+            let g = geometry(inputs, &ia, &ib);
+            // SAFETY: pairs `k..k + 4` are in every parameter array (checked above).
+            let overlap = mul(neg(g.gap), unsafe { widen(&p.inverse_smaller_radius, k) });
+            // A NaN ratio keeps the peak, as in the scalar kernel's f64::max.
+            peak = _mm256_max_pd(overlap, peak);
+            // The scalar kernel's `gap >= 0.0` is false for a NaN gap: such a lane touches.
+            let lanes = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGE_UQ>(g.gap, zero)) as usize;
+            if lanes == 0b1111 {
+                touching_loads::<SLIDING, ROLLING, PREDICTED>(
+                    inputs,
+                    [j, j + 1, j + 2, j + 3],
+                    (pairs, ia, ib),
+                    g,
+                    states,
+                    out,
+                );
+                continue;
+            }
+            for l in 0..LANES {
+                touching[count] = j + l;
+                count += (lanes >> l) & 1;
+            }
+            apart(inputs, k, lanes, &g, &mut states[j..j + LANES], &mut out[j..j + LANES]);
         }
-        let r = sqrt(d.dot(d));
-        let gap = sub(r, add(ra, rb));
-        // SAFETY: pairs `k..k + 4` are in every parameter array (checked above).
-        let overlap = mul(neg(gap), unsafe { widen(&p.inverse_smaller_radius, k) });
-        // A NaN ratio keeps the peak, as in the scalar kernel's f64::max.
-        peak = _mm256_max_pd(overlap, peak);
-        // The scalar kernel's `gap >= 0.0` is false for a NaN gap: such a lane touches.
-        let touching = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGE_UQ>(gap, zero)) as usize;
-        let n = d.scale(div(splat(1.0), r));
-        if touching != 0b1111 {
-            let cutoff = load(&p.cutoff[k..k + LANES]);
-            let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(gap, zero);
-            let within = _mm256_movemask_pd(_mm256_and_pd(apart, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, cutoff))) as usize;
-            let attraction = if within == 0 { zero } else { load(&attractions(inputs, k, within, store(gap))) };
-            let forces = n.scale(attraction).lanes();
-            for l in (0..LANES).filter(|l| touching & (1 << l) == 0) {
-                // Most listed pairs do not touch: a store of the whole state for each would
-                // cost more than the rest of their evaluation.
-                if states[j + l].touching {
-                    states[j + l] = PairState::default();
-                }
-                out[j + l] = [forces[l], DVec3::ZERO, DVec3::ZERO];
-            }
+        if count == 0 {
+            continue;
         }
-        if touching != 0 {
-            let (kn, gn) = match uniform {
-                Some((k, g)) => (splat(k), splat(g)),
-                // SAFETY: as for `overlap`.
-                None => unsafe { (widen(&p.stiffness, k), widen(&p.damping, k)) },
-            };
-            let (pv_a, pv_b) = (predicted_velocities(kin, &ia), predicted_velocities(kin, &ib));
-            let approach = pv_a.sub(pv_b).dot(n);
-            let repulsive = add(mul(kn, neg(gap)), mul(gn, approach));
-            // SAFETY: as for `overlap`.
-            let adhesion = unsafe { widen(&p.adhesion_in_contact, k) };
-            let mut force = n.scale(neg(sub(repulsive, adhesion)));
-            let half = splat(0.5);
-            let (arm_a, arm_b) = (add(ra, mul(half, gap)), add(rb, mul(half, gap)));
-            let r_eff = if ROLLING { div(mul(ra, rb), add(ra, rb)) } else { zero };
-            let zeros = V3 { x: zero, y: zero, z: zero };
-            let (mut torque_a, mut torque_b) = (zeros, zeros);
-            let (wa, wb) = (gather(inputs.omega, &ia), gather(inputs.omega, &ib));
-            let (pa, pb) =
-                if PREDICTED { (gather(inputs.predicted, &ia), gather(inputs.predicted, &ib)) } else { (wa, wb) };
-            let batch = &states[j..j + LANES];
-            let mut tangential = None;
-            if SLIDING {
-                let (va, vb) = (gather(inputs.velocity, &ia), gather(inputs.velocity, &ib));
-                let grown = contact_slip(va, vb, wa, wb, arm_a, arm_b, n);
-                let rate = if PREDICTED { contact_slip(pv_a, pv_b, pa, pb, arm_a, arm_b, n) } else { grown };
-                let xi = project(displacements(batch, |s| &s.history.tangential), n).add(grown.scale(dt));
-                let (f, displacement, sliding) = slider(mul(ts, kn), mul(td, gn), mu_s, xi, rate, repulsive);
-                force = force.add(f);
-                let moment = n.cross(f);
-                torque_a = torque_a.add(moment.scale(arm_a));
-                torque_b = torque_b.add(moment.scale(arm_b));
-                let limit = mul(mu_s, abs(repulsive));
-                tangential = Some((f.lanes(), displacement.lanes(), _mm256_movemask_pd(sliding), store(limit)));
-            }
-            let mut rolling = None;
-            if ROLLING {
-                let grown = rolling_velocity(wa, wb, r_eff, n);
-                let rate = if PREDICTED { rolling_velocity(pa, pb, r_eff, n) } else { grown };
-                let xi = project(displacements(batch, |s| &s.history.rolling), n).add(grown.scale(dt));
-                let (f, displacement, _) = slider(mul(rs, kn), mul(rd, gn), mu_r, xi, rate, repulsive);
-                let t = n.cross(f).scale(neg(r_eff));
-                torque_a = torque_a.add(t);
-                torque_b = torque_b.sub(t);
-                rolling = Some((t.lanes(), displacement.lanes()));
-            }
-            let (force, torque_a, torque_b) = (force.lanes(), torque_a.lanes(), torque_b.lanes());
-            for l in (0..LANES).filter(|l| touching & (1 << l) != 0) {
-                let pair = &mut states[j + l];
-                pair.touching = true;
-                if let Some((f, displacement, sliding, limit)) = &tangential {
-                    pair.history.tangential = displacement[l];
-                    (pair.tangential_force, pair.sliding, pair.limit) = (f[l], sliding & (1 << l) != 0, limit[l]);
-                }
-                if let Some((t, displacement)) = &rolling {
-                    (pair.history.rolling, pair.rolling_torque) = (displacement[l], t[l]);
-                }
-                out[j + l] = [force[l], torque_a[l], torque_b[l]];
-            }
+        // The last fours filled up with their last pair: it is evaluated twice, to the same bits.
+        let filled = count.next_multiple_of(LANES);
+        let last = touching[count - 1];
+        touching[count..filled].fill(last);
+        for four in touching[..filled].chunks_exact(LANES) {
+            let j = [four[0], four[1], four[2], four[3]];
+            let pairs = j.map(|j| first + j);
+            let (ia, ib) = (particles(&list.first, &pairs), particles(&list.second, &pairs));
+            let g = geometry(inputs, &ia, &ib);
+            touching_loads::<SLIDING, ROLLING, PREDICTED>(inputs, j, (pairs, ia, ib), g, states, out);
         }
     }
     store(peak).into_iter().fold(0.0, f64::max)
+}
+
+/// The lanes of four pairs `k..k + 4` that are not in `touching` (a lane mask): their
+/// attraction between contact and cutoff, zero torques, and their state cleared.
+#[inline(always)]
+fn apart(inputs: &Inputs, k: usize, touching: usize, g: &Geometry, states: &mut [PairState], out: &mut [PairLoad]) {
+    let Geometry { d, r, gap, .. } = *g;
+    let zero = splat(0.0);
+    let cutoff = load(&inputs.list.params.cutoff[k..k + LANES]);
+    // SAFETY: as for the helpers.
+    let within = unsafe {
+        let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(gap, zero);
+        _mm256_movemask_pd(_mm256_and_pd(apart, _mm256_cmp_pd::<_CMP_LT_OQ>(gap, cutoff))) as usize
+    };
+    let attraction = if within == 0 { zero } else { load(&attractions(inputs, k, within, store(gap))) };
+    let forces = d.scale(div(splat(1.0), r)).scale(attraction).lanes();
+    for l in (0..LANES).filter(|l| touching & (1 << l) == 0) {
+        // Most listed pairs do not touch: a store of the whole state for each would cost more
+        // than the rest of their evaluation.
+        if states[l].touching {
+            states[l] = PairState::default();
+        }
+        out[l] = [forces[l], DVec3::ZERO, DVec3::ZERO];
+    }
+}
+
+/// [`super::pair_load`] of four touching pairs (a pair may be repeated): their indices `j` in
+/// `states` and `out`, their indices in the list and their particles, and their geometry.
+#[inline(always)]
+fn touching_loads<const SLIDING: bool, const ROLLING: bool, const PREDICTED: bool>(
+    inputs: &Inputs,
+    j: [usize; LANES],
+    (pairs, ia, ib): ([usize; LANES], [usize; LANES], [usize; LANES]),
+    Geometry { d, r, gap, ra, rb }: Geometry,
+    states: &mut [PairState],
+    out: &mut [PairLoad],
+) {
+    let Inputs { kin, law, list, dt_growth, .. } = *inputs;
+    let p = &list.params;
+    let zero = splat(0.0);
+    let n = d.scale(div(splat(1.0), r));
+    let (kn, gn) = match list.uniform_contact() {
+        Some((k, g)) => (splat(k), splat(g)),
+        None => (parameter(&p.stiffness, &pairs), parameter(&p.damping, &pairs)),
+    };
+    let (pv_a, pv_b) = (predicted_velocities(kin, &ia), predicted_velocities(kin, &ib));
+    let approach = pv_a.sub(pv_b).dot(n);
+    let repulsive = add(mul(kn, neg(gap)), mul(gn, approach));
+    let adhesion = parameter(&p.adhesion_in_contact, &pairs);
+    let mut force = n.scale(neg(sub(repulsive, adhesion)));
+    let half = splat(0.5);
+    let (arm_a, arm_b) = (add(ra, mul(half, gap)), add(rb, mul(half, gap)));
+    let r_eff = if ROLLING { div(mul(ra, rb), add(ra, rb)) } else { zero };
+    let zeros = V3 { x: zero, y: zero, z: zero };
+    let (mut torque_a, mut torque_b) = (zeros, zeros);
+    let (wa, wb) = (gather(inputs.omega, &ia), gather(inputs.omega, &ib));
+    let (pa, pb) = if PREDICTED { (gather(inputs.predicted, &ia), gather(inputs.predicted, &ib)) } else { (wa, wb) };
+    let mu = &law.particles;
+    let dt = splat(dt_growth);
+    let batch = [&states[j[0]], &states[j[1]], &states[j[2]], &states[j[3]]];
+    let mut tangential = None;
+    if SLIDING {
+        let mu_s = splat(mu.sliding);
+        let (va, vb) = (gather(inputs.velocity, &ia), gather(inputs.velocity, &ib));
+        let grown = contact_slip(va, vb, wa, wb, arm_a, arm_b, n);
+        let rate = if PREDICTED { contact_slip(pv_a, pv_b, pa, pb, arm_a, arm_b, n) } else { grown };
+        let xi = project(rows3(batch.map(|s| &s.history.tangential)), n).add(grown.scale(dt));
+        let (ts, td) = (splat(law.tangential_stiffness_ratio), splat(law.tangential_damping_ratio));
+        let (f, displacement, sliding) = slider(mul(ts, kn), mul(td, gn), mu_s, xi, rate, repulsive);
+        force = force.add(f);
+        let moment = n.cross(f);
+        torque_a = torque_a.add(moment.scale(arm_a));
+        torque_b = torque_b.add(moment.scale(arm_b));
+        let limit = mul(mu_s, abs(repulsive));
+        // SAFETY: as for the helpers.
+        let sliding = unsafe { _mm256_movemask_pd(sliding) };
+        tangential = Some((f.lanes(), displacement.lanes(), sliding, store(limit)));
+    }
+    let mut rolling = None;
+    if ROLLING {
+        let grown = rolling_velocity(wa, wb, r_eff, n);
+        let rate = if PREDICTED { rolling_velocity(pa, pb, r_eff, n) } else { grown };
+        let xi = project(rows3(batch.map(|s| &s.history.rolling)), n).add(grown.scale(dt));
+        let (rs, rd) = (splat(law.rolling_stiffness_ratio), splat(law.rolling_damping_ratio));
+        let (f, displacement, _) = slider(mul(rs, kn), mul(rd, gn), splat(mu.rolling), xi, rate, repulsive);
+        let t = n.cross(f).scale(neg(r_eff));
+        torque_a = torque_a.add(t);
+        torque_b = torque_b.sub(t);
+        rolling = Some((t.lanes(), displacement.lanes()));
+    }
+    let (force, torque_a, torque_b) = (force.lanes(), torque_a.lanes(), torque_b.lanes());
+    for (l, &j) in j.iter().enumerate() {
+        let pair = &mut states[j];
+        pair.touching = true;
+        if let Some((f, displacement, sliding, limit)) = &tangential {
+            pair.history.tangential = displacement[l];
+            (pair.tangential_force, pair.sliding, pair.limit) = (f[l], sliding & (1 << l) != 0, limit[l]);
+        }
+        if let Some((t, displacement)) = &rolling {
+            (pair.history.rolling, pair.rolling_torque) = (displacement[l], t[l]);
+        }
+        out[j] = [force[l], torque_a[l], torque_b[l]];
+    }
 }
 
 /// [`super::wall_load`] for each of `touches`, four at a time, into `out`, updating the
