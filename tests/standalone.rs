@@ -3,7 +3,24 @@
 
 use std::path::{Component, Path, PathBuf};
 
-/// Every file under `dir` but the build output, the git store and recordings' binaries.
+/// The repository's files: those git tracks or would (the working tree less what
+/// `.gitignore` leaves out, such as the logs of a user's own study runs), or, outside a git
+/// checkout, every file but the build output.
+fn repository_files(root: &Path) -> Vec<PathBuf> {
+    let listed = std::process::Command::new("git")
+        .args(["ls-files", "-z", "--cached", "--others", "--exclude-standard"])
+        .current_dir(root)
+        .output();
+    if let Some(out) = listed.ok().filter(|o| o.status.success()) {
+        let names = String::from_utf8_lossy(&out.stdout).into_owned();
+        return names.split('\0').filter(|n| !n.is_empty()).map(|n| root.join(n)).filter(|p| p.is_file()).collect();
+    }
+    let mut all = Vec::new();
+    files(root, &mut all);
+    all
+}
+
+/// Every file under `dir` but the build output and the git store.
 fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap().flatten() {
         let path = entry.path();
@@ -37,8 +54,7 @@ fn resolve(root: &Path, file: &Path, target: &str) -> Option<PathBuf> {
 #[test]
 fn no_file_refers_to_a_path_outside_the_repository() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut all = Vec::new();
-    files(root, &mut all);
+    let all = repository_files(root);
     let mut outside = Vec::new();
     let mut relative = 0;
     // This file names the patterns it looks for.

@@ -133,7 +133,7 @@ impl Simulation {
             for w in &frame.wall_histories {
                 if let (Some(&i), true) = (index.get(w.particle as usize), (w.wall as usize) < state::WALLS) {
                     rot.walls[i][w.wall as usize] = w.history;
-                    rot.touching_walls[i] = true;
+                    rot.held_walls[i] |= 1 << w.wall;
                 }
             }
         }

@@ -33,9 +33,10 @@ pub struct Rotation {
     pub drag: Vec<f64>,
     /// The histories of each particle's contacts with the walls ([`WALLS`]).
     pub walls: Vec<[History; WALLS]>,
-    /// Whether the particle touched a wall at the last evaluation: only then has it wall
-    /// histories to clear.
-    pub touching_walls: Vec<bool>,
+    /// The walls whose histories the particle may hold, a bit per wall (bit w for
+    /// `walls[_][w]`): set where it touches one, cleared with the history, so that only those
+    /// are cleared when it leaves.
+    pub held_walls: Vec<u8>,
 }
 
 impl Rotation {
@@ -49,7 +50,7 @@ impl Rotation {
         apply(&mut self.inv_inertia, order);
         apply(&mut self.drag, order);
         apply(&mut self.walls, order);
-        apply(&mut self.touching_walls, order);
+        apply(&mut self.held_walls, order);
     }
 
     fn bytes(&self) -> usize {
@@ -59,7 +60,7 @@ impl Rotation {
             + b(&self.inv_inertia)
             + b(&self.drag)
             + b(&self.walls)
-            + b(&self.touching_walls)
+            + b(&self.held_walls)
     }
 
     /// Rotational kinetic energy sum I omega^2 / 2 [J].
@@ -194,7 +195,7 @@ impl State {
                     0.0
                 });
                 r.walls.push([History::default(); WALLS]);
-                r.touching_walls.push(false);
+                r.held_walls.push(0);
             }
         }
         Ok(s)

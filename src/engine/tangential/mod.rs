@@ -255,7 +255,7 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
     let (dt, prediction) = (model.dt, model.damping_velocity.prediction());
     let State { kinematics, velocity, force, wall_stiffness, wall_damping, rotation, .. } = state;
     let r = rotation.as_mut().expect("a scene with tangential mechanics has spins");
-    let Rotation { omega, predicted, torque, inv_inertia, drag, walls, touching_walls } = r;
+    let Rotation { omega, predicted, torque, inv_inertia, drag, walls, held_walls } = r;
     let (kin, vel, wk, wg): (&[Kinematics], &[DVec3], &[f64], &[f64]) =
         (kinematics, velocity, wall_stiffness, wall_damping);
     let (inv_inertia, drag): (&[f64], &[f64]) = (inv_inertia, drag);
@@ -265,10 +265,11 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
         .zip(torque.par_chunks_mut(CHUNK))
         .zip(walls.par_chunks_mut(CHUNK))
         .zip(force.par_chunks_mut(CHUNK))
-        .zip(touching_walls.par_chunks_mut(CHUNK))
+        .zip(held_walls.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(c, (((((omega, predicted), torque), walls), force), touching))| {
-            let mut touches = Vec::new();
+        .for_each(|(c, (((((omega, predicted), torque), walls), force), held))| {
+            // Room for a wall contact per particle: a third of a column's particles touch a side.
+            let mut touches = Vec::with_capacity(omega.len());
             for j in 0..omega.len() {
                 let i = c * CHUNK + j;
                 let half_kick = if kick { torque[j] * (0.5 * dt * inv_inertia[i]) } else { DVec3::ZERO };
@@ -280,11 +281,10 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
                 predicted[j] = wp;
                 let (x, rad) = (kin[i].position(), kin[i].radius());
                 if domain.touches_wall(x, rad) {
-                    wall_touches(domain, x, rad, j, &mut walls[j], &mut touches);
-                    touching[j] = true;
-                } else if touching[j] {
+                    wall_touches(domain, x, rad, j, (&mut walls[j], &mut held[j]), &mut touches);
+                } else if held[j] != 0 {
                     walls[j] = [History::default(); WALLS];
-                    touching[j] = false;
+                    held[j] = 0;
                 }
                 torque[j] = -drag[i] * wp;
             }
@@ -339,26 +339,29 @@ struct WallTouch {
 }
 
 /// Appends the walls that the particle `j` at `x` with radius `r` touches to `touches`, and
-/// clears the histories of the ones it does not.
+/// clears the histories of the ones it does not (those of `held`, [`Rotation::held_walls`]).
 fn wall_touches(
     domain: &Domain,
     x: DVec3,
     r: f64,
     j: usize,
-    histories: &mut [History; WALLS],
+    (histories, held): (&mut [History; WALLS], &mut u8),
     touches: &mut Vec<WallTouch>,
 ) {
     let size = domain.size;
     let distances = [x.z, x.x, size.x - x.x, x.y, size.y - x.y];
     for (wall, distance) in distances.into_iter().enumerate() {
         let overlap = r - distance;
+        let bit = 1 << wall;
         if overlap <= 0.0 || (wall > 0 && domain.periodic_sides) {
             // Most of a wall particle's five walls are far: no store where nothing is held.
-            if !histories[wall].is_zero() {
+            if *held & bit != 0 {
                 histories[wall] = History::default();
+                *held &= !bit;
             }
             continue;
         }
+        *held |= bit;
         touches.push(WallTouch { particle: j, wall, overlap });
     }
 }
@@ -474,11 +477,12 @@ mod tests {
     fn walls_match(sim: &Simulation) {
         let (state, model) = (&sim.state, &sim.model);
         let rotation = state.rotation.as_ref().unwrap();
-        let mut histories = rotation.walls.clone();
+        let (mut histories, mut held) = (rotation.walls.clone(), rotation.held_walls.clone());
         let mut touches = Vec::new();
         for (j, k) in state.kinematics.iter().enumerate() {
             if sim.domain.touches_wall(k.position(), k.radius()) {
-                wall_touches(&sim.domain, k.position(), k.radius(), j, &mut histories[j], &mut touches);
+                let wall = (&mut histories[j], &mut held[j]);
+                wall_touches(&sim.domain, k.position(), k.radius(), j, wall, &mut touches);
             }
         }
         let inputs = WallInputs {
