@@ -209,16 +209,25 @@ pub fn add_pair_loads(
     assert_eq!(pairs.len(), list.len());
     let mut peak = 0.0f64;
     if super::forces::on_one_thread(list) {
+        let n = list.particles();
+        assert!(
+            force.len() >= n && torque.len() >= n && list.first.len() == list.len() && list.second.len() == list.len()
+        );
         let mut piece = [[DVec3::ZERO; 3]; PIECE];
         for (c, states) in pairs.chunks_mut(PIECE).enumerate() {
             let (first, loads) = (c * PIECE, &mut piece[..states.len()]);
             peak = peak.max(pair_loads(&inputs, first, states, loads));
             for (k, [f, ta, tb]) in (first..).zip(loads.iter()) {
-                let (a, b) = (list.first[k] as usize, list.second[k] as usize);
-                force[a] += f.extend(0.0);
-                force[b] -= f.extend(0.0);
-                torque[a] += *ta;
-                torque[b] += *tb;
+                // SAFETY: `k` is a pair of the list, whose particles are below `n` (checked
+                // above): as in the central engine's scatter, the index checks were a third
+                // of this loop's instructions.
+                unsafe {
+                    let (a, b) = (*list.first.get_unchecked(k) as usize, *list.second.get_unchecked(k) as usize);
+                    *force.get_unchecked_mut(a) += f.extend(0.0);
+                    *force.get_unchecked_mut(b) -= f.extend(0.0);
+                    *torque.get_unchecked_mut(a) += *ta;
+                    *torque.get_unchecked_mut(b) += *tb;
+                }
             }
         }
         return peak;
