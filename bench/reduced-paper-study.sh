@@ -20,12 +20,19 @@
 # finest pair's restitution is far from e (BENCHMARKS.md). It has no Eq 23 column: Eq 23 is the
 # adhesive pair's history, the same for both runs at the same dt and floor.
 #
+# With `friction` the adhesive study runs with sliding friction 0.5 and rolling resistance 0.1
+# on every contact and wall (the packing study's point of both, bench/packing-study.py), for the
+# options the packing study and the paper pair use, into recordings/study-friction/ and
+# docs/speed-vs-error-friction.png: friction may change what added inertia costs. With
+# `friction-no-adhesion` the same without adhesion (recordings/study-friction-no-adhesion/).
+#
 # Seeds are 1..N, or pieces joined by commas, each a seed A or the seeds A to B as A-B
 # (1-2,7-34). OPTIONS="floor-1x reference" runs only those options (the reference always
 # runs: the errors are differences to it), for example to add seeds to one option's
 # statistics without running the others again.
 #
-#   bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion]    (BENCHMARKS.md: 6, and 7-22)
+#   bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion | friction | friction-no-adhesion]
+#   (BENCHMARKS.md: 6, and 7-22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-4}
@@ -55,35 +62,51 @@ scene=configs/paper-reduced.toml
 # The reference runs last, the slowest options before it: the others show their results first.
 # c = 5 is not among them: cemdem refuses it (the integrator's stability limit for the damped
 # contacts of e = 0.01 needs c >= 9.99); BENCHMARKS.md gives its four seeds run before that.
-if [ "$variant" = no-adhesion ]; then
-work=recordings/study-no-adhesion
-plot=docs/speed-vs-error-no-adhesion.png
-common=(--set forces.van_der_waals=false --set forces.double_layer=false)
+case "$variant" in
+  "" | no-adhesion | friction | friction-no-adhesion) ;;
+  *)
+    echo "usage: bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion | friction | friction-no-adhesion]" >&2
+    exit 2
+    ;;
+esac
+work=recordings/study${variant:+-$variant}
+plot=docs/speed-vs-error${variant:+-$variant}.png
+common=()
+if [[ "$variant" == friction* ]]; then
+  common+=(--set contact.sliding_friction=0.5 --set contact.rolling_friction=0.1)
+fi
+if [ "$variant" = friction ]; then
+# The 1x floor's step is past the double-layer wall's bound, as below.
+options=(
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.839736789785047e-7 watchdog.max_overlap_over_rmin=0.9 time.allow_unstable_dt=true"
+  "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
+  "reference|"
+)
+elif [[ "$variant" == *no-adhesion ]]; then
+common+=(--set forces.van_der_waals=false --set forces.double_layer=false)
 options=(
   "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
   "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.66e-7"
   "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.83e-7 watchdog.max_overlap_over_rmin=0.9"
   "reference|"
 )
-elif [ -z "$variant" ]; then
-work=recordings/study
-plot=docs/speed-vs-error.png
-common=()
+else
+# The steps of the 16x, 4x and 1x floors and of mass scale 100 are past the bound of the
+# double-layer wall of the finest pair (7.38e-7 s at the 16x floor, 3.76e-7 s at the 1x, at
+# c = 10), which cemdem enforces since these rows were measured: they run as they were, past
+# it (time.allow_unstable_dt).
 options=(
-  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9"
-  "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6"
-  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.671241999981062e-7"
-  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.839736789785047e-7 watchdog.max_overlap_over_rmin=0.9"
+  "floor-16x-skin-1um|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9 time.allow_unstable_dt=true"
+  "floor-16x|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6 time.allow_unstable_dt=true"
+  "floor-4x|time.stokes_time_floor_s=1.63e-4 time.dt_s=7.671241999981062e-7 time.allow_unstable_dt=true"
+  "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.839736789785047e-7 watchdog.max_overlap_over_rmin=0.9 time.allow_unstable_dt=true"
   "floor-0.5x|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9"
   "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
-  "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s=7.677122600308033e-7 time.safety_factor=20"
-  "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6 adhesion.cutoff_weight_fraction=0.1"
-  "mass-100|time.mass_scale=100 time.dt_s=4.229032548472352e-7"
+  "floor-16x-safety-20|time.stokes_time_floor_s=6.53e-4 time.dt_s=7.677122600308033e-7 time.safety_factor=20 time.allow_unstable_dt=true"
+  "floor-16x-cutoff-10pc|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.5354245200616066e-6 adhesion.cutoff_weight_fraction=0.1 time.allow_unstable_dt=true"
+  "mass-100|time.mass_scale=100 time.dt_s=4.229032548472352e-7 time.allow_unstable_dt=true"
   "reference|"
 )
-else
-  echo "usage: bash bench/reduced-paper-study.sh [N | A-B,C,...] [no-adhesion]" >&2
-  exit 2
 fi
 mkdir -p "$work"
 
@@ -97,7 +120,7 @@ for entry in "${options[@]}"; do
   sets=(${common[@]+"${common[@]}"})
   for s in ${entry#*|}; do sets+=(--set "$s"); done
   names+=("$name")
-  if [ -z "$variant" ]; then
+  if [[ "$variant" != *no-adhesion ]]; then
     "$cemdem" bench "$scene" --overlap-history --json "${sets[@]}" > "$work/$name.eq23.json"
   fi
   for seed in "${seed_list[@]}"; do
@@ -182,5 +205,11 @@ PY
 # A study of some options only is drawn beside its runs, not over the full study's plot.
 [ -n "${OPTIONS:-}" ] && plot="$work/speed-vs-error.png"
 [[ "$seeds" =~ ^1-[0-9]+$ ]] && seed_label="${seeds#1-} seeds" || seed_label="seeds $seeds"
-title="Speed against error, reduced paper scene${variant:+ without adhesion}, $seed_label"
+case "$variant" in
+  no-adhesion) what=" without adhesion" ;;
+  friction) what=" with friction" ;;
+  friction-no-adhesion) what=" with friction, without adhesion" ;;
+  *) what="" ;;
+esac
+title="Speed against error, reduced paper scene$what, $seed_label"
 cargo run --release --quiet --example speed_vs_error_plot -- "$work/study.json" "$plot" "$title"
