@@ -94,6 +94,16 @@ impl Frame {
             .sum()
     }
 
+    /// The spins' kinetic energy sum I |omega|^2 / 2 with I = 2/5 m R^2 [J], the masses those
+    /// of [`Frame::kinetic_energy`]; `None` in scenes without tangential mechanics.
+    pub fn rotational_kinetic_energy(&self, particles: &Particles) -> Option<f64> {
+        if self.angular_velocity.is_empty() {
+            return None;
+        }
+        let spins = self.angular_velocity.iter().zip(particles.mass.iter().zip(&particles.radius));
+        Some(spins.map(|(w, (m, r))| 0.2 * m * r * r * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])).sum())
+    }
+
     pub fn max_speed(&self) -> f64 {
         self.velocity.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max)
     }

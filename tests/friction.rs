@@ -47,6 +47,11 @@ fn a_sphere_launched_sliding_ends_rolling_at_five_sevenths_of_its_speed() {
     assert_relative_eq!(v, 5.0 / 7.0 * v0, max_relative = 2e-3);
     // Rolling: the contact point is at rest, v = omega R (omega about +y for motion along +x).
     assert_relative_eq!(w * r, v, max_relative = 2e-3);
+    // Then the spin holds I omega^2 / 2 = (2/5 m R^2)(v/R)^2 / 2, 2/5 of the translational energy:
+    // what a recorded frame and the run's summary report.
+    let (frame, particles) = (sim.frame(), sim.particles());
+    let spins = frame.rotational_kinetic_energy(&particles).expect("a frictional scene records spins");
+    assert_relative_eq!(spins, 0.4 * frame.kinetic_energy(&particles), max_relative = 5e-3);
 }
 
 /// A sphere rolling on the floor with rolling resistance at its limit mu_r F_c R decelerates

@@ -14,7 +14,11 @@ pub struct Report {
     pub particles: usize,
     /// Box footprint the slab volumes use [m^2].
     pub area_m2: f64,
+    /// Translational [J].
     pub kinetic_energy_j: f64,
+    /// Of the spins [J], in scenes with tangential mechanics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotational_kinetic_energy_j: Option<f64>,
     pub max_speed_m_per_s: f64,
     pub levels: Vec<Level>,
     pub mean_coordination: f64,
@@ -54,6 +58,7 @@ pub fn report(
         particles: particles.len(),
         area_m2: area,
         kinetic_energy_j: frame.kinetic_energy(particles),
+        rotational_kinetic_energy_j: frame.rotational_kinetic_energy(particles),
         max_speed_m_per_s: frame.max_speed(),
         levels: if z1 > z0 {
             profile_by(opts.measure, frame, particles, materials, area, z0, z1, opts.levels)

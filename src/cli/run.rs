@@ -177,7 +177,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         End::Alarm(a) => format!("aborted: {a}"),
     };
     if args.json {
-        let summary = json!({
+        let mut summary = json!({
             "scene": scene.name,
             "end": end,
             "steps": outcome.steps,
@@ -197,6 +197,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "packing": r.levels.iter().map(|l| json!({"z_min_m": l.z_min_m, "z_max_m": l.z_max_m, "packing_density": l.packing_density})).collect::<Vec<_>>(),
             "clusters": r.clusters,
         });
+        if let Some(spins) = r.rotational_kinetic_energy_j {
+            summary["rotational_kinetic_energy_j"] = json!(spins);
+        }
         super::print_out(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
     } else {
         use std::fmt::Write as _;
@@ -217,6 +220,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
             writeln!(text, "{}", cemdem::analysis::structure::mobilisation_line(m, "  "))?;
         }
         writeln!(text, "  kinetic energy   {:.4e} J", r.kinetic_energy_j)?;
+        if let Some(spins) = r.rotational_kinetic_energy_j {
+            writeln!(text, "  of the spins     {spins:.4e} J")?;
+        }
         writeln!(text, "  largest overlap  {:.4} R_min", outcome.largest_overlap_over_rmin)?;
         writeln!(text, "  recording        {}", out.display())?;
         writeln!(text, "  packing density per height level:")?;
