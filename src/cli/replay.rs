@@ -135,6 +135,18 @@ pub fn main(args: Args) -> Result<ExitCode> {
             }
             export_start(csv, &frame, &rec)?;
             eprintln!("wrote {} ({} particles, frame {index})", csv.display(), rec.particles.len());
+            if !frame.angular_velocity.is_empty() {
+                // A start file is positions and velocities: a frictional bed started from it
+                // loses what holds it, and settles anew.
+                eprintln!(
+                    "note: a start CSV holds no spins and no contact histories (this frame's {} contacts \
+                     and {} wall contacts have them): a run from it starts them at zero; `cemdem run --resume {}` \
+                     continues with them",
+                    frame.friction.len(),
+                    frame.wall_histories.len(),
+                    path.display()
+                );
+            }
         }
         reports
             .push((path.clone(), report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts)));
