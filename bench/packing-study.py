@@ -17,7 +17,10 @@ Points:
     unit of height to fall as in the 250 um box; the levels stay those of 0-250 um, where the
     bed lies in every case;
   - at the same three: a narrower size distribution (`...-narrow`): the log-normal sigma of
-    clinker and filler halved (0.5 -> 0.25) and the quartz drawn from 3-5 um (2-7.5 um).
+    clinker and filler halved (0.5 -> 0.25) and the quartz drawn from 3-5 um (2-7.5 um), the
+    medians kept, with as many particles of each material as keep its solid volume (2,187,
+    185 and 15 for 1,037, 75 and 7), so that the fill at insertion is the same and the bed is
+    as tall as the paper mix's.
 
 Each run is the column's, with its speed options (bench/column-study.sh: with adhesion the
 half Stokes time floor and the half-step damping velocity, without it the 16x floor), and the
@@ -54,13 +57,42 @@ PLOT = os.path.join(ROOT, "docs", "packing-study.svg")
 BOX_HEIGHT_UM = 250.0
 DURATION_S = 4.0
 
-COLUMN = ["particles.0.count=1037", "particles.1.count=75", "particles.2.count=7",
-          "neighbours.skin_um=1.0", "watchdog.max_overlap_over_rmin=0.9"]
+# The column's particles per material (clinker, limestone, quartz): configs/paper.toml's
+# 6,479, 470 and 46 times 1/6.25, the column's share of the paper box's floor.
+COUNTS = [1037, 75, 7]
+COLUMN = ["neighbours.skin_um=1.0", "watchdog.max_overlap_over_rmin=0.9"]
 # The full run's step (README "Reproducing the paper"): Eq 28's for the floor's masses.
 ADHESIVE = ["time.stokes_time_floor_s=2.04e-5", "time.dt_s=2.722026596291578e-7", "time.damping_velocity=half_step"]
 PLAIN = ["time.stokes_time_floor_s=6.53e-4", "time.dt_s=1.53e-6"]
 NARROW = ["particles.0.radius.sigma=0.25", "particles.1.radius.sigma=0.25",
           "particles.2.radius.min_um=3.0", "particles.2.radius.max_um=5.0"]
+# configs/paper.toml's radii [um]: clinker and limestone log-normal by number (median, sigma)
+# within 0.8-7.5 um, quartz uniform; and the narrower ones of NARROW.
+RADII = {"paper": [("lognormal", 2.0, 0.5), ("lognormal", 1.5, 0.5), ("uniform", 2.0, 7.5)],
+         "narrow": [("lognormal", 2.0, 0.25), ("lognormal", 1.5, 0.25), ("uniform", 3.0, 5.0)]}
+LOGNORMAL_BOUNDS_UM = (0.8, 7.5)
+
+
+def mean_cube_um3(law):
+    """E[R^3] [um^3] of a radius law as cemdem samples it (a log-normal redrawn outside its
+    bounds, so truncated): m^3 exp(9 s^2 / 2) times the mass of N(3 s^2, s^2) within the
+    bounds in ln(R/m), over the law's own mass there; (b^4 - a^4) / (4 (b - a)) uniform."""
+    kind, p, q = law
+    if kind == "uniform":
+        return (q ** 4 - p ** 4) / (4.0 * (q - p))
+    phi = lambda x: 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+    lo, hi = (math.log(b / p) / q for b in LOGNORMAL_BOUNDS_UM)
+    return p ** 3 * math.exp(4.5 * q * q) * (phi(hi - 3.0 * q) - phi(lo - 3.0 * q)) / (phi(hi) - phi(lo))
+
+
+def counts(sizes):
+    """Particles per material: a narrower distribution has fewer coarse particles and so less
+    volume for the same count (clinker's mean R^3 falls from 22.4 to 10.6 um^3); it gets as
+    many more as keep each material's solid volume, so that it fills the box at insertion as
+    the paper mix does, its bed is as tall, and the lowest three levels lie in it (with the same counts its beds were 50-70 um tall, below the
+    107 um those levels reach, BENCHMARKS "The packing study, first points")."""
+    return [round(n * mean_cube_um3(paper) / mean_cube_um3(law))
+            for n, paper, law in zip(COUNTS, RADII["paper"], RADII[sizes])]
 
 SLIDING = [0.0, 0.1, 0.3, 0.5, 1.0]
 ROLLING = [0.0, 0.05, 0.1]
@@ -102,14 +134,16 @@ def point_sets(point):
         out.append(f"contact.sliding_friction={mus:g}")
     if mur > 0.0:
         out.append(f"contact.rolling_friction={mur:g}")
-    if sizes == "narrow":
-        out += NARROW
+    if sizes != "paper":
+        out += NARROW + [f"particles.{m}.count={n}" for m, n in enumerate(counts(sizes))]
     return out
 
 
 def sets(point, adhesive):
     point_set = point_sets(point)
-    return point_set[:2] + COLUMN + (ADHESIVE if adhesive else PLAIN) + point_set[2:]
+    # The paper mix's counts; a point with other sizes sets its own (point_sets).
+    number = [f"particles.{m}.count={n}" for m, n in enumerate(COUNTS)] if point[3] == "paper" else []
+    return point_set[:2] + number + COLUMN + (ADHESIVE if adhesive else PLAIN) + point_set[2:]
 
 
 def pieces(base):
