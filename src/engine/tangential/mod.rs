@@ -279,23 +279,28 @@ pub fn open_spins(state: &mut State, model: &Model, domain: &Domain, close_previ
         .for_each(|(c, (((((omega, predicted), torque), walls), force), held))| {
             // Room for a wall contact per particle: a third of a column's particles touch a side.
             let mut touches = Vec::with_capacity(omega.len());
-            for j in 0..omega.len() {
-                let i = c * CHUNK + j;
-                let half_kick = if kick { torque[j] * (0.5 * dt * inv_inertia[i]) } else { DVec3::ZERO };
+            let mine = c * CHUNK..c * CHUNK + omega.len();
+            // One zipped walk, so that no index is checked per particle.
+            let own = kin[mine.clone()].iter().zip(&inv_inertia[mine.clone()]).zip(&drag[mine]);
+            let spins = omega.iter_mut().zip(predicted.iter_mut()).zip(torque.iter_mut());
+            let contacts = walls.iter_mut().zip(held.iter_mut());
+            for (j, (((w, wp), t), ((k, ii), g), (h, held))) in
+                spins.zip(own).zip(contacts).map(|((s, o), c)| (s, o, c)).enumerate()
+            {
+                let half_kick = if kick { *t * (0.5 * dt * ii) } else { DVec3::ZERO };
                 if close_previous {
-                    omega[j] += half_kick;
+                    *w += half_kick;
                 }
-                omega[j] += half_kick;
-                let wp = omega[j] + half_kick * prediction;
-                predicted[j] = wp;
-                let (x, rad) = (kin[i].position(), kin[i].radius());
+                *w += half_kick;
+                *wp = *w + half_kick * prediction;
+                let (x, rad) = (k.position(), k.radius());
                 if domain.touches_wall(x, rad) {
-                    wall_touches(domain, x, rad, j, (&mut walls[j], &mut held[j]), &mut touches);
-                } else if held[j] != 0 {
-                    walls[j] = [History::default(); WALLS];
-                    held[j] = 0;
+                    wall_touches(domain, x, rad, j, (h, held), &mut touches);
+                } else if *held != 0 {
+                    *h = [History::default(); WALLS];
+                    *held = 0;
                 }
-                torque[j] = -drag[i] * wp;
+                *t = -g * *wp;
             }
             let inputs = WallInputs {
                 kin,
