@@ -136,6 +136,12 @@ for entry in "${options[@]}"; do
       echo "$name, seed $seed: cemdem refused the option (its message is above)" >&2
       exit 1
     fi
+    # An interrupted run (Ctrl-C, SIGTERM) is not its seed's packing: it is not marked done,
+    # and the next call runs it again.
+    if [ "$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["end"])' "$base.json")" = interrupted ]; then
+      echo "$name, seed $seed: interrupted; the next call runs it again" >&2
+      exit 130
+    fi
     "$cemdem" replay "$base.mcap" --zmin 0 --zmax 100 --json > "$base.replay.json"
     echo "$cmd" > "$base.cmd"
     echo "ran $name, seed $seed" >&2
