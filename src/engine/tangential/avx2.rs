@@ -6,6 +6,7 @@
 //! the same (`lanes`); the adhesion between contact and cutoff is the scalar law's, lane by
 //! lane.
 
+use super::super::domain::Domain;
 use super::super::forces::{LANES, adhesion_out_of_contact};
 use super::super::history::{History, PairState};
 use super::super::lanes::{load, load3, minimum_image, store, transpose, widen};
@@ -126,28 +127,44 @@ impl V3 {
 // No closure below calls an intrinsic: a closure is compiled without AVX2, and an intrinsic
 // left in one is a call per use (the kernel spent a fifth of its time in such calls).
 
+// The gathers take particle indices their callers have bounded once (each kernel's opening
+// asserts), not per load: the checks were a tenth of the pair kernel's instructions, as they
+// were of the central one's (`forces::Scatter`).
+
 /// The four pairs' vectors of `v` at the particles `i`.
+///
+/// # Safety
+/// Every index of `i` must be below `v.len()`.
 #[inline(always)]
-fn gather(v: &[DVec3], i: &[usize; LANES]) -> V3 {
-    V3::from_rows([load3(&v[i[0]]), load3(&v[i[1]]), load3(&v[i[2]]), load3(&v[i[3]])]).0
+unsafe fn gather(v: &[DVec3], i: &[usize; LANES]) -> V3 {
+    debug_assert!(i.iter().all(|&i| i < v.len()));
+    // SAFETY: the caller's guarantee.
+    let at = |l: usize| unsafe { v.get_unchecked(i[l]) };
+    V3::from_rows([load3(at(0)), load3(at(1)), load3(at(2)), load3(at(3))]).0
+}
+
+/// The four particles' records.
+///
+/// # Safety
+/// Every index of `i` must be below `kin.len()`.
+#[inline(always)]
+unsafe fn records<'a>(kin: &'a [Kinematics], i: &[usize; LANES]) -> [&'a Kinematics; LANES] {
+    debug_assert!(i.iter().all(|&i| i < kin.len()));
+    // SAFETY: the caller's guarantee.
+    i.map(|i| unsafe { kin.get_unchecked(i) })
 }
 
 /// The four particles' positions and their radii.
 #[inline(always)]
-fn positions(kin: &[Kinematics], i: &[usize; LANES]) -> (V3, __m256d) {
-    V3::from_rows([
-        load(&kin[i[0]].position),
-        load(&kin[i[1]].position),
-        load(&kin[i[2]].position),
-        load(&kin[i[3]].position),
-    ])
+fn positions(k: [&Kinematics; LANES]) -> (V3, __m256d) {
+    V3::from_rows([load(&k[0].position), load(&k[1].position), load(&k[2].position), load(&k[3].position)])
 }
 
 /// The four particles' predicted velocities.
 #[inline(always)]
-fn predicted_velocities(kin: &[Kinematics], i: &[usize; LANES]) -> V3 {
-    let v = |l: usize| &kin[i[l]].predicted_velocity;
-    V3::from_rows([load(v(0)), load(v(1)), load(v(2)), load(v(3))]).0
+fn predicted_velocities(k: [&Kinematics; LANES]) -> V3 {
+    let v = [&k[0].predicted_velocity, &k[1].predicted_velocity, &k[2].predicted_velocity, &k[3].predicted_velocity];
+    V3::from_rows([load(v[0]), load(v[1]), load(v[2]), load(v[3])]).0
 }
 
 /// Four displacements.
@@ -228,9 +245,8 @@ struct Geometry {
 }
 
 #[inline(always)]
-fn geometry(inputs: &Inputs, ia: &[usize; LANES], ib: &[usize; LANES]) -> Geometry {
-    let (kin, domain) = (inputs.kin, inputs.domain);
-    let ((pos_a, ra), (pos_b, rb)) = (positions(kin, ia), positions(kin, ib));
+fn geometry(domain: &Domain, a: [&Kinematics; LANES], b: [&Kinematics; LANES]) -> Geometry {
+    let ((pos_a, ra), (pos_b, rb)) = (positions(a), positions(b));
     let mut d = pos_b.sub(pos_a);
     if domain.periodic_sides {
         let (size_x, size_y) = (splat(domain.size.x), splat(domain.size.y));
@@ -241,16 +257,24 @@ fn geometry(inputs: &Inputs, ia: &[usize; LANES], ib: &[usize; LANES]) -> Geomet
     Geometry { d, r, gap: sub(r, add(ra, rb)), ra, rb }
 }
 
-/// The particles of pairs `k`.
+/// The particles of pairs `k` (`list` is the list's first or second particles).
+///
+/// # Safety
+/// Every pair of `k` must be below `list.len()`.
 #[inline(always)]
-fn particles(list: &[u32], k: &[usize; LANES]) -> [usize; LANES] {
-    k.map(|k| list[k] as usize)
+unsafe fn particles(list: &[u32], k: &[usize; LANES]) -> [usize; LANES] {
+    // SAFETY: the caller's guarantee.
+    k.map(|k| unsafe { *list.get_unchecked(k) } as usize)
 }
 
 /// Four pairs' entries of an f32 parameter, widened (exactly) to f64.
+///
+/// # Safety
+/// Every pair of `k` must be below `v.len()`.
 #[inline(always)]
-fn parameter(v: &[f32], k: &[usize; LANES]) -> __m256d {
-    load(&k.map(|k| f64::from(v[k])))
+unsafe fn parameter(v: &[f32], k: &[usize; LANES]) -> __m256d {
+    // SAFETY: the caller's guarantee.
+    load(&k.map(|k| f64::from(unsafe { *v.get_unchecked(k) })))
 }
 
 /// [`super::pair_load`] for pairs `first..first + states.len()`, their loads into `out`;
@@ -273,13 +297,18 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
     states: &mut [PairState],
     out: &mut [PairLoad],
 ) -> f64 {
-    let Inputs { list, law, .. } = *inputs;
+    let Inputs { kin, list, law, domain, .. } = *inputs;
     assert!(states.len().is_multiple_of(LANES) && out.len() == states.len());
     assert!(law.particles.twisting == 0.0);
     let p = &list.params;
     let end = first + states.len();
+    // What makes the gathers' indices safe: the pairs are in every per-pair array, and their
+    // particles (below `list.particles()`, the list's invariant) in every per-particle one.
     assert!(list.first.len() >= end && list.second.len() >= end);
     assert!(p.adhesion_in_contact.len() >= end && p.inverse_smaller_radius.len() >= end && p.cutoff.len() >= end);
+    assert!(p.stiffness.len() >= end && p.damping.len() >= end);
+    let n = list.particles();
+    assert!(kin.len() >= n && inputs.velocity.len() >= n && inputs.omega.len() >= n && inputs.predicted.len() >= n);
     let zero = _mm256_setzero_pd();
     let mut peak = zero;
     let mut touching = [0usize; SORTED];
@@ -289,8 +318,10 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
         for j in (start..stop).step_by(LANES) {
             let k = first + j;
             let pairs = [k, k + 1, k + 2, k + 3];
-            let (ia, ib) = (particles(&list.first, &pairs), particles(&list.second, &pairs));
-            let g = geometry(inputs, &ia, &ib);
+            // SAFETY: the opening asserts.
+            let (ia, ib) = unsafe { (particles(&list.first, &pairs), particles(&list.second, &pairs)) };
+            let (a, b) = unsafe { (records(kin, &ia), records(kin, &ib)) };
+            let g = geometry(domain, a, b);
             // SAFETY: pairs `k..k + 4` are in every parameter array (checked above).
             let overlap = mul(neg(g.gap), unsafe { widen(&p.inverse_smaller_radius, k) });
             // A NaN ratio keeps the peak, as in the scalar kernel's f64::max.
@@ -298,14 +329,9 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
             // The scalar kernel's `gap >= 0.0` is false for a NaN gap: such a lane touches.
             let lanes = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGE_UQ>(g.gap, zero)) as usize;
             if lanes == 0b1111 {
-                touching_loads::<SLIDING, ROLLING, PREDICTED>(
-                    inputs,
-                    [j, j + 1, j + 2, j + 3],
-                    (pairs, ia, ib),
-                    g,
-                    states,
-                    out,
-                );
+                let four = Four { j: [j, j + 1, j + 2, j + 3], pairs, ia, ib, a, b };
+                // SAFETY: the opening asserts.
+                unsafe { touching_loads::<SLIDING, ROLLING, PREDICTED>(inputs, &four, g, states, out) };
                 continue;
             }
             for l in 0..LANES {
@@ -324,9 +350,13 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
         for four in touching[..filled].chunks_exact(LANES) {
             let j = [four[0], four[1], four[2], four[3]];
             let pairs = j.map(|j| first + j);
-            let (ia, ib) = (particles(&list.first, &pairs), particles(&list.second, &pairs));
-            let g = geometry(inputs, &ia, &ib);
-            touching_loads::<SLIDING, ROLLING, PREDICTED>(inputs, j, (pairs, ia, ib), g, states, out);
+            // SAFETY: the opening asserts.
+            let (ia, ib) = unsafe { (particles(&list.first, &pairs), particles(&list.second, &pairs)) };
+            let (a, b) = unsafe { (records(kin, &ia), records(kin, &ib)) };
+            let g = geometry(domain, a, b);
+            let four = Four { j, pairs, ia, ib, a, b };
+            // SAFETY: the opening asserts.
+            unsafe { touching_loads::<SLIDING, ROLLING, PREDICTED>(inputs, &four, g, states, out) };
         }
     }
     store(peak).into_iter().fold(0.0, f64::max)
@@ -356,44 +386,59 @@ fn apart(inputs: &Inputs, k: usize, touching: usize, g: &Geometry, states: &mut 
     }
 }
 
-/// [`super::pair_load`] of four touching pairs (a pair may be repeated): their indices `j` in
-/// `states` and `out`, their indices in the list and their particles, and their geometry.
-#[inline(always)]
-fn touching_loads<const SLIDING: bool, const ROLLING: bool, const PREDICTED: bool>(
-    inputs: &Inputs,
+/// Four pairs: their indices in `states` and `out` and in the list, their first and second
+/// particles and those particles' records.
+struct Four<'a> {
     j: [usize; LANES],
-    (pairs, ia, ib): ([usize; LANES], [usize; LANES], [usize; LANES]),
+    pairs: [usize; LANES],
+    ia: [usize; LANES],
+    ib: [usize; LANES],
+    a: [&'a Kinematics; LANES],
+    b: [&'a Kinematics; LANES],
+}
+
+/// [`super::pair_load`] of four touching pairs (a pair may be repeated) with their geometry.
+///
+/// # Safety
+/// The pairs and their particles must be in the arrays [`pair_loads`]'s opening asserts on.
+#[inline(always)]
+unsafe fn touching_loads<const SLIDING: bool, const ROLLING: bool, const PREDICTED: bool>(
+    inputs: &Inputs,
+    four: &Four,
     Geometry { d, r, gap, ra, rb }: Geometry,
     states: &mut [PairState],
     out: &mut [PairLoad],
 ) {
-    let Inputs { kin, law, list, dt_growth, .. } = *inputs;
+    let Inputs { law, list, dt_growth, .. } = *inputs;
+    let Four { j, pairs, ia, ib, a, b } = four;
     let p = &list.params;
     let zero = splat(0.0);
     let n = d.scale(div(splat(1.0), r));
     let (kn, gn) = match list.uniform_contact() {
         Some((k, g)) => (splat(k), splat(g)),
-        None => (parameter(&p.stiffness, &pairs), parameter(&p.damping, &pairs)),
+        // SAFETY: the caller's guarantee, as below.
+        None => unsafe { (parameter(&p.stiffness, pairs), parameter(&p.damping, pairs)) },
     };
-    let (pv_a, pv_b) = (predicted_velocities(kin, &ia), predicted_velocities(kin, &ib));
+    let (pv_a, pv_b) = (predicted_velocities(*a), predicted_velocities(*b));
     let approach = pv_a.sub(pv_b).dot(n);
     let repulsive = add(mul(kn, neg(gap)), mul(gn, approach));
-    let adhesion = parameter(&p.adhesion_in_contact, &pairs);
+    let adhesion = unsafe { parameter(&p.adhesion_in_contact, pairs) };
     let mut force = n.scale(neg(sub(repulsive, adhesion)));
     let half = splat(0.5);
     let (arm_a, arm_b) = (add(ra, mul(half, gap)), add(rb, mul(half, gap)));
     let r_eff = if ROLLING { div(mul(ra, rb), add(ra, rb)) } else { zero };
     let zeros = V3 { x: zero, y: zero, z: zero };
     let (mut torque_a, mut torque_b) = (zeros, zeros);
-    let (wa, wb) = (gather(inputs.omega, &ia), gather(inputs.omega, &ib));
-    let (pa, pb) = if PREDICTED { (gather(inputs.predicted, &ia), gather(inputs.predicted, &ib)) } else { (wa, wb) };
+    let (wa, wb) = unsafe { (gather(inputs.omega, ia), gather(inputs.omega, ib)) };
+    let (pa, pb) =
+        if PREDICTED { unsafe { (gather(inputs.predicted, ia), gather(inputs.predicted, ib)) } } else { (wa, wb) };
     let mu = &law.particles;
     let dt = splat(dt_growth);
     let batch = [&states[j[0]], &states[j[1]], &states[j[2]], &states[j[3]]];
     let mut tangential = None;
     if SLIDING {
         let mu_s = splat(mu.sliding);
-        let (va, vb) = (gather(inputs.velocity, &ia), gather(inputs.velocity, &ib));
+        let (va, vb) = unsafe { (gather(inputs.velocity, ia), gather(inputs.velocity, ib)) };
         let grown = contact_slip(va, vb, wa, wb, arm_a, arm_b, n);
         let rate = if PREDICTED { contact_slip(pv_a, pv_b, pa, pb, arm_a, arm_b, n) } else { grown };
         let xi = project(rows3(batch.map(|s| &s.history.tangential)), n).add(grown.scale(dt));
@@ -451,6 +496,12 @@ pub unsafe fn wall_loads<const SLIDING: bool, const ROLLING: bool>(
     let law = inputs.law;
     assert!(touches.len().is_multiple_of(LANES) && out.len() == touches.len());
     assert!(law.walls.twisting == 0.0);
+    // What makes the gathers' indices safe: each contact's particle is one of the chunk's,
+    // whose spins and histories start at 0 and whose records start at `inputs.first`.
+    let chunk = histories.len();
+    assert!(inputs.omega.len() >= chunk && inputs.predicted.len() >= chunk);
+    assert!(inputs.kin.len() >= inputs.first + chunk && inputs.velocity.len() >= inputs.first + chunk);
+    assert!(touches.iter().all(|t| t.particle < chunk));
     let zero = _mm256_setzero_pd();
     let zeros = V3 { x: zero, y: zero, z: zero };
     let (mu_s, mu_r, growth) = (splat(law.walls.sliding), splat(law.walls.rolling), splat(inputs.growth));
@@ -470,9 +521,11 @@ pub unsafe fn wall_loads<const SLIDING: bool, const ROLLING: bool>(
         let (k, g) = (inputs.stiffness, inputs.damping);
         let stiffness = load(&[k[i[0]], k[i[1]], k[i[2]], k[i[3]]]);
         let damping = load(&[g[i[0]], g[i[1]], g[i[2]], g[i[3]]]);
-        let (_, radius) = positions(inputs.kin, &i);
-        let (v, vp) = (gather(inputs.velocity, &i), predicted_velocities(inputs.kin, &i));
-        let (w, wp) = (gather(inputs.omega, &j), gather(inputs.predicted, &j));
+        // SAFETY: the opening asserts.
+        let records = unsafe { records(inputs.kin, &i) };
+        let (_, radius) = positions(records);
+        let (v, vp) = (unsafe { gather(inputs.velocity, &i) }, predicted_velocities(records));
+        let (w, wp) = unsafe { (gather(inputs.omega, &j), gather(inputs.predicted, &j)) };
         let repulsive = add(mul(stiffness, overlap), mul(damping, vp.dot(n)));
         let arm = sub(radius, overlap);
         let (mut force, mut torque) = (zeros, zeros);
