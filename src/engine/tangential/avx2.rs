@@ -128,8 +128,8 @@ impl V3 {
 // left in one is a call per use (the kernel spent a fifth of its time in such calls).
 
 // The gathers take particle indices their callers have bounded once (each kernel's opening
-// asserts), not per load: the checks were a tenth of the pair kernel's instructions, as they
-// were of the central one's (`forces::Scatter`).
+// asserts), not per load: the checks were a sixth of the pair kernel's instructions (a tenth
+// of the central one's, `forces::Scatter`).
 
 /// The four pairs' vectors of `v` at the particles `i`.
 ///
@@ -284,8 +284,8 @@ unsafe fn parameter(v: &[f32], k: &[usize; LANES]) -> __m256d {
 ///
 /// Two passes over each [`SORTED`] pairs: the first finds the gaps, finishes the fours that all
 /// touch and the pairs apart, and lists the touching pairs of the other fours; the second takes
-/// those four at a time. In a settled column a third of the listed pairs are apart, and taken
-/// in list order six fours in seven would hold a touching pair and pay the resistances for all
+/// those four at a time. In a settled column a third of the listed pairs are apart: taken in
+/// list order, six fours in seven would hold a pair apart and pay the resistances for all
 /// four.
 ///
 /// # Safety
