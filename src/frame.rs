@@ -101,7 +101,8 @@ impl Frame {
             return None;
         }
         let spins = self.angular_velocity.iter().zip(particles.mass.iter().zip(&particles.radius));
-        Some(spins.map(|(w, (m, r))| 0.2 * m * r * r * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])).sum())
+        let inertia = crate::physics::friction::sphere_inertia;
+        Some(spins.map(|(w, (m, r))| 0.5 * inertia(*m, *r) * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2])).sum())
     }
 
     pub fn max_speed(&self) -> f64 {

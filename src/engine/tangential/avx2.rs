@@ -244,14 +244,29 @@ struct Geometry {
     rb: __m256d,
 }
 
+/// The box's periodic sides and their halves, splatted once per call of [`pair_loads`].
+#[derive(Clone, Copy)]
+struct Sides {
+    periodic: bool,
+    size: (__m256d, __m256d),
+    half: (__m256d, __m256d),
+}
+
+impl Sides {
+    #[inline(always)]
+    fn of(domain: &Domain) -> Sides {
+        let size = (splat(domain.size.x), splat(domain.size.y));
+        Sides { periodic: domain.periodic_sides, size, half: (splat(0.5 * domain.size.x), splat(0.5 * domain.size.y)) }
+    }
+}
+
 #[inline(always)]
-fn geometry(domain: &Domain, a: [&Kinematics; LANES], b: [&Kinematics; LANES]) -> Geometry {
+fn geometry(sides: &Sides, a: [&Kinematics; LANES], b: [&Kinematics; LANES]) -> Geometry {
     let ((pos_a, ra), (pos_b, rb)) = (positions(a), positions(b));
     let mut d = pos_b.sub(pos_a);
-    if domain.periodic_sides {
-        let (size_x, size_y) = (splat(domain.size.x), splat(domain.size.y));
-        d.x = minimum_image(d.x, size_x, mul(splat(0.5), size_x));
-        d.y = minimum_image(d.y, size_y, mul(splat(0.5), size_y));
+    if sides.periodic {
+        d.x = minimum_image(d.x, sides.size.0, sides.half.0);
+        d.y = minimum_image(d.y, sides.size.1, sides.half.1);
     }
     let r = sqrt(d.dot(d));
     Geometry { d, r, gap: sub(r, add(ra, rb)), ra, rb }
@@ -310,6 +325,7 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
     let n = list.particles();
     assert!(kin.len() >= n && inputs.velocity.len() >= n && inputs.omega.len() >= n && inputs.predicted.len() >= n);
     let zero = _mm256_setzero_pd();
+    let sides = Sides::of(domain);
     let mut peak = zero;
     let mut touching = [0usize; SORTED];
     for start in (0..states.len()).step_by(SORTED) {
@@ -321,7 +337,7 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
             // SAFETY: the opening asserts.
             let (ia, ib) = unsafe { (particles(&list.first, &pairs), particles(&list.second, &pairs)) };
             let (a, b) = unsafe { (records(kin, &ia), records(kin, &ib)) };
-            let g = geometry(domain, a, b);
+            let g = geometry(&sides, a, b);
             // SAFETY: pairs `k..k + 4` are in every parameter array (checked above).
             let overlap = mul(neg(g.gap), unsafe { widen(&p.inverse_smaller_radius, k) });
             // A NaN ratio keeps the peak, as in the scalar kernel's f64::max.
@@ -353,7 +369,7 @@ pub unsafe fn pair_loads<const SLIDING: bool, const ROLLING: bool, const PREDICT
             // SAFETY: the opening asserts.
             let (ia, ib) = unsafe { (particles(&list.first, &pairs), particles(&list.second, &pairs)) };
             let (a, b) = unsafe { (records(kin, &ia), records(kin, &ib)) };
-            let g = geometry(domain, a, b);
+            let g = geometry(&sides, a, b);
             let four = Four { j, pairs, ia, ib, a, b };
             // SAFETY: the opening asserts.
             unsafe { touching_loads::<SLIDING, ROLLING, PREDICTED>(inputs, &four, g, states, out) };
