@@ -5,6 +5,7 @@
 mod common;
 
 use approx::assert_relative_eq;
+use cemdem::analysis::wall_support::wall_support;
 use cemdem::engine::Simulation;
 use common::{csv, simulation, write_scene};
 use glam::DVec3;
@@ -109,6 +110,11 @@ fn a_pinched_sphere_sticks_below_the_coulomb_force_and_slides_at_it_above() {
             assert!(v2.abs() < 1e-9, "held by friction, yet moving at {v2:e} m/s");
             let sag = mass * G / (2.0 * 2.0 / 7.0 * k);
             assert_relative_eq!(z0 - z2, sag, max_relative = 1e-3);
+            // What `cemdem replay` reports: the two walls' springs hold the whole weight.
+            let support = wall_support(&sim.frame(), &sim.particles(), &sim.model).expect("friction at the walls");
+            assert_eq!(support.side_contacts, 2);
+            assert_relative_eq!(support.weight_n, mass * G, max_relative = 1e-12);
+            assert_relative_eq!(support.share(), 1.0, max_relative = 1e-6);
         } else {
             assert_relative_eq!((v1 - v2) / (t2 - t1), G - 2.0 * mu * k * delta / mass, max_relative = 1e-3);
             assert!(w.length() * r < 1e-6 * v2.abs(), "the walls' torques cancel: spin {w}");
@@ -307,6 +313,13 @@ fn a_frictional_run_resumes_bit_for_bit_with_live_histories() {
     let opening = opening.expect("a first frame");
     assert!(opening.friction.iter().any(|f| f.tangential_force != [0.0; 3]));
     assert!(opening == middle, "the resumed run's first frame differs from the one it resumed from");
+    // `cemdem replay` rebuilds the scene's model from the recording for the walls' support.
+    let replayed: serde_json::Value =
+        serde_json::from_str(&common::ok(&common::cemdem(&["replay", full.to_str().unwrap(), "--json"]))).unwrap();
+    let (recording, _, _) = cemdem::record::reader::frame_at(&full, None).unwrap();
+    let support = wall_support(&a, &recording.particles, &model).expect("friction at the walls");
+    assert!(support.side_contacts > 0 && support.side_walls_n != 0.0);
+    assert_eq!(replayed["wall_support"], serde_json::to_value(support).unwrap());
 }
 
 /// The rebound of an elastic oblique impact with a linear tangential spring of k_t = 2/7 k_n,

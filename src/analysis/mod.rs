@@ -6,3 +6,4 @@ pub mod plot;
 pub mod regime;
 pub mod report;
 pub mod structure;
+pub mod wall_support;

@@ -3,7 +3,9 @@
 
 use super::packing::{Level, Measure, profile_by};
 use super::structure::{Structure, analyse};
+use super::wall_support::{WallSupport, wall_support};
 use crate::frame::{Frame, Particles};
+use crate::model::Model;
 use serde::Serialize;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -24,6 +26,10 @@ pub struct Report {
     pub mean_coordination: f64,
     pub clusters: usize,
     pub structure: Structure,
+    /// What the side walls hold up by friction, where the walls have it and the scene's model
+    /// was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_support: Option<WallSupport>,
 }
 
 /// The height range of the profile: from the floor to the top of the highest particle [m].
@@ -46,6 +52,7 @@ pub fn report(
     materials: usize,
     box_size: [f64; 3],
     opts: &Options,
+    model: Option<&Model>,
 ) -> Report {
     let (lo, hi) = default_range(frame, particles);
     let (z0, z1) = (opts.z_min.unwrap_or(lo), opts.z_max.unwrap_or(hi));
@@ -68,6 +75,7 @@ pub fn report(
         mean_coordination: structure.mean_coordination,
         clusters: structure.clusters,
         structure,
+        wall_support: model.and_then(|m| wall_support(frame, particles, m)),
     }
 }
 

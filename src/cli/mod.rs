@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod forces;
 pub mod info;
+mod recorded_scene;
 pub mod regime;
 pub mod replay;
 pub mod run;

@@ -1,10 +1,12 @@
 //! `cemdem replay`: packing and structure recomputed from recorded frames alone.
 
+use super::recorded_scene::recorded_scene;
 use anyhow::{Context, Result, bail};
 use cemdem::analysis::packing::Measure;
 use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
+use cemdem::model::Model;
 use cemdem::record::reader::{self, Recording};
 use cemdem::record::rerun_stream::{self, DEFAULT_CONNECT_URL, Sink};
 use cemdem::record::rerun_view::{self, ViewedRun};
@@ -148,8 +150,10 @@ pub fn main(args: Args) -> Result<ExitCode> {
                 );
             }
         }
-        reports
-            .push((path.clone(), report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts)));
+        // Only a bed with friction at its walls needs the scene's model (the walls' stiffness).
+        let model = if frame.wall_histories.is_empty() { None } else { recorded_model(&rec, path) };
+        let r = report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts, model.as_ref());
+        reports.push((path.clone(), r));
     }
     if let Some(path) = &args.plot {
         let profiles: Vec<(String, _)> = reports.iter().map(|(p, r)| (label(p), r.levels.clone())).collect();
@@ -205,6 +209,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
             if let Some(m) = &r.structure.friction {
                 println!("{}", cemdem::analysis::structure::mobilisation_line(m, "  "));
             }
+            if let Some(w) = &r.wall_support {
+                println!("{}", w.line("  "));
+            }
             print!("{}", levels_table(&r.levels, "  "));
         }
     }
@@ -233,6 +240,13 @@ fn export_start(path: &std::path::Path, frame: &Frame, rec: &Recording) -> Resul
     Ok(())
 }
 
+/// The model of the scene a recording ran, or `None` with a warning where it cannot be rebuilt
+/// (a recording without its scene).
+fn recorded_model(rec: &Recording, path: &std::path::Path) -> Option<Model> {
+    let model = recorded_scene(rec, path).and_then(|(scene, _dir)| Ok(Model::new(&scene)?));
+    model.map_err(|e| eprintln!("warning: {}: no wall support without the scene's model: {e:#}", path.display())).ok()
+}
+
 fn label(path: &std::path::Path) -> String {
     path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
 }
@@ -240,7 +254,7 @@ fn label(path: &std::path::Path) -> String {
 fn analyse_batch(batch: &mut Vec<(u64, Frame)>, rec: &Recording, opts: &Options, out: &mut Vec<Report>) {
     let reports: Vec<Report> = batch
         .par_iter()
-        .map(|(i, f)| report(*i, f, &rec.particles, rec.material_names.len(), rec.box_size, opts))
+        .map(|(i, f)| report(*i, f, &rec.particles, rec.material_names.len(), rec.box_size, opts, None))
         .collect();
     out.extend(reports);
     batch.clear();

@@ -1,6 +1,7 @@
 //! `cemdem run`: a scene (or a recording to resume) to a new MCAP recording, optionally
 //! streamed live to Rerun.
 
+use super::recorded_scene::{TemporaryDir, recorded_scene};
 use anyhow::{Context, Result, bail};
 use cemdem::analysis::report::{Options, levels_table, report};
 use cemdem::engine::Simulation;
@@ -168,6 +169,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         scene.materials.len(),
         scene.box_size,
         &Options { levels: scene.spec.output.levels, z_min: None, z_max: None, measure: Default::default() },
+        Some(&sim.model),
     );
     let pps = outcome.steps as f64 * particles.len() as f64 / wall_seconds.max(1e-12);
     let end = match &outcome.end {
@@ -200,6 +202,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         if let Some(spins) = r.rotational_kinetic_energy_j {
             summary["rotational_kinetic_energy_j"] = json!(spins);
         }
+        if let Some(w) = r.wall_support {
+            summary["wall_support"] = json!(w);
+        }
         super::print_out(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
     } else {
         use std::fmt::Write as _;
@@ -218,6 +223,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
         writeln!(text, "  clusters         {} (largest {})", r.clusters, r.structure.largest_cluster)?;
         if let Some(m) = &r.structure.friction {
             writeln!(text, "{}", cemdem::analysis::structure::mobilisation_line(m, "  "))?;
+        }
+        if let Some(w) = &r.wall_support {
+            writeln!(text, "{}", w.line("  "))?;
         }
         writeln!(text, "  kinetic energy   {:.4e} J", r.kinetic_energy_j)?;
         if let Some(spins) = r.rotational_kinetic_energy_j {
@@ -249,15 +257,6 @@ fn default_recording_path(scene: &str) -> PathBuf {
     path
 }
 
-/// A directory removed when dropped.
-struct TemporaryDir(PathBuf);
-
-impl Drop for TemporaryDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The scene, particles and last frame of a recording, the scene read from its attachment,
 /// and the directory its files were re-created in (the run's header reads its start file).
 fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame, TemporaryDir)> {
@@ -266,27 +265,7 @@ fn load_resume(rec: &Path) -> Result<(Scene, Vec<Seeded>, cemdem::frame::Frame, 
         eprintln!("warning: {lost}; resuming from the last complete frame");
     }
     let frame = frame.with_context(|| format!("{}: holds no complete frame to resume from", rec.display()))?;
-    let (name, _) = recording.scene().with_context(|| format!("{}: holds no scene attachment", rec.display()))?;
-    // The scene and its start files are re-created beside each other, so relative paths resolve.
-    let dir = TemporaryDir(std::env::temp_dir().join(format!("cemdem-resume-{}", std::process::id())));
-    std::fs::create_dir_all(&dir.0)?;
-    for (file, _, data) in &recording.attachments {
-        let target = dir.0.join(file);
-        if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        std::fs::write(target, data)?;
-    }
-    let mut scene = Scene::load(&dir.0.join(name))?;
-    // A resumed run goes on at the step the recording took, whatever rule chose it: the
-    // rules may have changed since (the cluster bound's cap, the double layer's wall), and a
-    // step they would refuse now is the recorded run's, said as a warning.
-    if scene.spec.time.dt_s.is_none()
-        && let Some(dt) = recording.metadata.get("dt_s").and_then(|v| v.parse::<f64>().ok())
-    {
-        scene.spec.time.dt_s = Some(dt);
-    }
-    scene.spec.time.allow_unstable_dt = true;
+    let (scene, dir) = recorded_scene(&recording, rec)?;
     let p = &recording.particles;
     let seeded = (0..p.len())
         .map(|i| Seeded {
