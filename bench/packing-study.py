@@ -134,7 +134,7 @@ FILLS = [1.0, 0.5, 0.2]
 COLUMNS = ["point", "mu_s", "mu_r", "fill", "sizes", "seed",
            "phi_adh", "phi_no", "ratio", "phi_adh_centre", "phi_no_centre", "ratio_centre",
            "z_adh", "zstar_adh", "z_no", "zstar_no", "bed_um_adh", "bed_um_no",
-           "sliding_adh", "sliding_no", "wall_s_adh", "wall_s_no", "end_s_adh", "end_s_no"]
+           "sliding_adh", "sliding_no", "walls_adh", "walls_no", "wall_s_adh", "wall_s_no", "end_s_adh", "end_s_no"]
 
 
 def point_name(mus, mur, fill=1.0, sizes="paper"):
@@ -361,6 +361,9 @@ def row(cemdem, name, point, seed, adhesive_path, plain_path):
         values[f"profile_{tag}"] = slabs(cemdem, path)
         values[f"bed_um_{tag}"] = bed_height_um(values[f"profile_{tag}"], values[f"phi_{tag}"])
         values[f"sliding_{tag}"] = s["friction"]["sliding_fraction"] if s.get("friction") else 0.0
+        # The weight the side walls hold up by friction, a share (none without wall friction).
+        support = exact.get("wall_support")
+        values[f"walls_{tag}"] = support["side_walls_n"] / support["weight_n"] if support else 0.0
         values[f"wall_s_{tag}"] = wall_seconds(path)
         values[f"end_s_{tag}"] = exact["sim_time_s"]
     values["ratio"] = values["phi_adh"] / values["phi_no"]
@@ -425,11 +428,13 @@ def summarise(rows):
              "The ratio of the packing with adhesion to the packing without, over the lowest three of",
              "seven levels of 0-250 um, mean over seeds +- its standard error (exact union; centre-binned",
              "whole spheres); then the means of the packings, of the coordination with rattlers (Z) and without (Z*),",
-             "the bed height, the fraction of sliding contacts, the wall time per run (this host) and the",
+             "the bed height, the fraction of sliding contacts, the share of the weight that the side walls hold",
+             "up by friction (`cemdem replay`'s wall support), the wall time per run (this host) and the",
              "simulated time at the runs' ends (the duration, or the settling rule's check).", "",
              "| point | mu_s | mu_r | fill | sizes | seeds | ratio | ratio (centre) | phi adh | phi no | Z adh | Z* adh | Z no | Z* no"
-             " | bed adh [um] | bed no [um] | sliding adh | sliding no | wall adh [s] | wall no [s] | end adh [s] | end no [s] |",
-             "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+             " | bed adh [um] | bed no [um] | sliding adh | sliding no | walls hold adh | walls hold no | wall adh [s] | wall no [s]"
+             " | end adh [s] | end no [s] |",
+             "| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     order = list(points())
     summary = {}
     for name in sorted(by_point, key=lambda n: order.index(n) if n in order else 999):
@@ -443,7 +448,8 @@ def summarise(rows):
         lines.append(f"| {name} | {r0['mu_s']} | {r0['mu_r']} | {r0['fill']} | {r0['sizes']} | {len(rs)} | {pm(ratio)}"
                      f" | {pm(ratio_c)} | {avg('phi_adh')} | {avg('phi_no')} | {avg('z_adh', '{:.2f}')} | {avg('zstar_adh', '{:.2f}')}"
                      f" | {avg('z_no', '{:.2f}')} | {avg('zstar_no', '{:.2f}')} | {avg('bed_um_adh', '{:.0f}')} | {avg('bed_um_no', '{:.0f}')}"
-                     f" | {avg('sliding_adh')} | {avg('sliding_no')} | {avg('wall_s_adh', '{:.0f}')}"
+                     f" | {avg('sliding_adh')} | {avg('sliding_no')} | {avg('walls_adh', '{:.2f}')} | {avg('walls_no', '{:.2f}')}"
+                     f" | {avg('wall_s_adh', '{:.0f}')}"
                      f" | {avg('wall_s_no', '{:.0f}')} | {avg('end_s_adh', '{:.1f}')} | {avg('end_s_no', '{:.1f}')} |")
     short = [n for n, (_, se) in summary.items() if not se <= 0.02]
     if short:
