@@ -24,7 +24,8 @@
 # on every contact and wall (the packing study's point of both, bench/packing-study.py), for the
 # options the packing study and the paper pair use, into recordings/study-friction/ and
 # docs/speed-vs-error-friction.png: friction may change what added inertia costs. Beside them
-# the quarter and eighth floors (a half and a quarter of the inertia the half floor adds, at
+# the 16x floor with the half step, the quarter and eighth floors (a half and a quarter of the
+# inertia the half floor adds, at
 # their automatic steps, the close-packed cluster bound) and the reference's own settings
 # with the half-step damping velocity, which tell the cost of the added inertia from that of
 # the damping velocity. With
@@ -80,8 +81,10 @@ if [[ "$variant" == friction* ]]; then
   common+=(--set contact.sliding_friction=0.5 --set contact.rolling_friction=0.1)
 fi
 if [ "$variant" = friction ]; then
-# The 1x floor's step is past the double-layer wall's bound, as below.
+# The 1x and 16x floors' steps are past the double-layer wall's bound, as below; the 16x floor
+# is the frictionless runs' option (README "Reproducing the paper"), with the half step.
 options=(
+  "floor-16x-skin-1um-half-step|time.stokes_time_floor_s=6.53e-4 time.dt_s=1.53e-6 neighbours.skin_um=1.0 watchdog.max_overlap_over_rmin=0.9 time.allow_unstable_dt=true time.damping_velocity=half_step"
   "floor-1x|time.stokes_time_floor_s=4.08e-5 time.dt_s=3.839736789785047e-7 watchdog.max_overlap_over_rmin=0.9 time.allow_unstable_dt=true"
   "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
   "floor-0.25x-half-step|time.stokes_time_floor_s=1.02e-5 time.dt_s=1.8659972198783239e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
