@@ -108,10 +108,8 @@ impl ContactHistory {
     /// What a frame records of pair `k`: its history and outputs seen from its lower id.
     pub fn recorded(&self, state: &State, list: &NeighbourList, k: usize) -> ContactFriction {
         let (p, o) = (self.pairs[k], self.outputs[k]);
-        let (history, o) = match key(state, list, k) {
-            (_, true) => (p.history, o),
-            (_, false) => (p.history.seen_from_other(), o.seen_from_other()),
-        };
+        let (history, o) =
+            if key(state, list, k).1 { (p.history, o) } else { (p.history.seen_from_other(), o.seen_from_other()) };
         ContactFriction {
             history,
             tangential_force: o.tangential_force.to_array(),
