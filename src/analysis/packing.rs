@@ -300,15 +300,19 @@ pub fn profile(
 
 fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [Level]) {
     let (a, b) = (c.a as usize, c.b as usize);
-    let (pa, pb) = (frame.position[a], frame.position[b]);
-    let dist2: f64 = (0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum();
-    // The contact's gap may be a periodic image; the lens is counted only for direct neighbours.
-    if dist2.sqrt() >= particles.radius[a] + particles.radius[b] {
-        return;
-    }
     let (ma, mb) = (particles.material[a] as usize, particles.material[b] as usize);
     let (ra, rb) = (particles.radius[a], particles.radius[b]);
-    let d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
+    let pa = frame.position[a];
+    let mut pb = frame.position[b];
+    let mut d = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2) + (pa[2] - pb[2]).powi(2)).sqrt();
+    if d >= ra + rb {
+        // An overlap across periodic sides: b's image overlaps a. Sides are periodic in x and y
+        // only, so the image's lens has b's height, and its part in each slab depends on the
+        // horizontal distance alone, which the contact's gap gives.
+        d = ra + rb + c.gap;
+        let horizontal = (d * d - (pa[2] - pb[2]).powi(2)).max(0.0).sqrt();
+        pb = [pa[0] + horizontal, pa[1], pb[2]];
+    }
     let (lo, hi) = lens_height_range(pa, ra, pb, rb, d);
     let touches = |l: &Level| l.z_max_m > lo && l.z_min_m < hi;
     let (Some(first), Some(last)) = (out.iter().position(touches), out.iter().rposition(touches)) else {
@@ -497,6 +501,26 @@ mod tests {
         g.contacts = vec![Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
         let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3).iter().map(|l| l.packing_density * 2.87 / 3.0).sum();
+        assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-7);
+    }
+
+    #[test]
+    fn a_lens_across_periodic_sides_is_counted_as_the_same_pair_side_by_side() {
+        // A box 10 wide, periodic in x: b at x = 9.6 overlaps a at x = 0.3 through the side, its
+        // image at -0.4, tilted up by 0.5; the profile is that of the direct pair, slab by slab.
+        let (pa, image, pb) = ([0.3, 5.0, 2.0], [-0.4, 5.1, 2.5], [9.6, 5.1, 2.5]);
+        let dist = (0.49f64 + 0.01 + 0.25).sqrt();
+        let contact = Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 };
+        let (mut direct, p) = lattice(vec![pa, image], 1.0);
+        direct.contacts = vec![contact];
+        let (mut across, _) = lattice(vec![pa, pb], 1.0);
+        across.contacts = vec![contact];
+        let (want, got) = (profile(&direct, &p, 1, 100.0, 0.5, 4.0, 7), profile(&across, &p, 1, 100.0, 0.5, 4.0, 7));
+        for (w, g) in want.iter().zip(&got) {
+            assert_relative_eq!(g.packing_density, w.packing_density, max_relative = 1e-12);
+        }
+        let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
+        let total: f64 = got.iter().map(|l| l.packing_density * 100.0 * 0.5).sum();
         assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-7);
     }
 }
