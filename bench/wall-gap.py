@@ -6,7 +6,7 @@ walls' own layering, and an adhesive bed's parting from walls that do not attrac
     python3 bench/wall-gap.py --zmin 20 --zmax 80 --pairs adhesive-1.mcap plain-1.mcap ...
     python3 bench/wall-gap.py --periodic ...     # a periodic box: the distance to where walls would be
 
-For each recording's last frame (`cemdem replay --export-start`), the solid fraction of the
+For each recording's last frame, or the last at or before `--time` (`cemdem replay --export-start`), the solid fraction of the
 union of its spheres in the band zmin-zmax, in shells of the cross-section by the distance to
 the nearest side wall (0-2, 2-5, 5-10, 10-20 um and beyond 20 um), and in the whole
 cross-section. The union is counted on a cubic lattice of points, `--spacing` apart: for spheres
@@ -32,17 +32,17 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHELLS_UM = [0.0, 2.0, 5.0, 10.0, 20.0, float("inf")]
 
 
-def replay_json(cemdem, path, zmin, zmax):
+def replay_json(cemdem, path, zmin, zmax, when):
     out = subprocess.run([cemdem, "replay", path, "--json", "--levels", "1", "--zmin", f"{zmin:g}", "--zmax",
-                          f"{zmax:g}"], check=True, capture_output=True, text=True).stdout
+                          f"{zmax:g}"] + when, check=True, capture_output=True, text=True).stdout
     return json.loads(out)
 
 
-def last_frame(cemdem, path):
-    """The last frame's sphere centres and radii [m], an array of rows x, y, z, r."""
+def frame_spheres(cemdem, path, when):
+    """The chosen frame's sphere centres and radii [m], an array of rows x, y, z, r."""
     with tempfile.TemporaryDirectory() as tmp:
-        csv = os.path.join(tmp, "last.csv")
-        subprocess.run([cemdem, "replay", path, "--export-start", csv], check=True, capture_output=True)
+        csv = os.path.join(tmp, "frame.csv")
+        subprocess.run([cemdem, "replay", path, "--export-start", csv] + when, check=True, capture_output=True)
         return np.genfromtxt(csv, delimiter=",", skip_header=1, usecols=(0, 1, 2, 3))
 
 
@@ -102,6 +102,7 @@ def main():
     parser.add_argument("--zmax", type=float, default=80.0, help="upper end of the band [um]")
     parser.add_argument("--spacing", type=float, default=0.2, help="the lattice's spacing [um]")
     parser.add_argument("--periodic", action="store_true", help="periodic sides: spheres' images count")
+    parser.add_argument("--time", type=float, help="the last frame at or before this simulated time [s]; default the last")
     parser.add_argument("--pairs", action="store_true", help="recordings in pairs, with adhesion first: print ratios")
     args = parser.parse_args()
     if args.pairs and len(args.recordings) % 2:
@@ -109,6 +110,7 @@ def main():
     if not 0.0 <= args.zmin < args.zmax:
         sys.exit(f"--zmin {args.zmin} and --zmax {args.zmax}: need 0 <= zmin < zmax [um]")
     cemdem = os.environ.get("CEMDEM", os.path.join(ROOT, "target", "release", "cemdem"))
+    when = ["--time", f"{args.time!r}"] if args.time is not None else []
     heads = [f"{lo:g}-{hi:g} um" if hi != float("inf") else f"beyond {lo:g} um" for lo, hi in zip(SHELLS_UM, SHELLS_UM[1:])]
     print(f"Solid fraction over z = {args.zmin:g}-{args.zmax:g} um by the distance to the nearest side wall "
           f"(lattice {args.spacing:g} um{', periodic images' if args.periodic else ''})\n")
@@ -116,9 +118,9 @@ def main():
     print("| --- |" + " ---: |" * (len(heads) + 2))
     rows = []
     for path in args.recordings:
-        report = replay_json(cemdem, path, args.zmin, args.zmax)
+        report = replay_json(cemdem, path, args.zmin, args.zmax, when)
         side = report["area_m2"] ** 0.5
-        grid, axis = solid(last_frame(cemdem, path), side, args.zmin * 1e-6, args.zmax * 1e-6, args.spacing * 1e-6,
+        grid, axis = solid(frame_spheres(cemdem, path, when), side, args.zmin * 1e-6, args.zmax * 1e-6, args.spacing * 1e-6,
                            args.periodic)
         by_shell, whole = shells(grid, axis, side)
         rows.append(by_shell + [whole])
