@@ -95,6 +95,18 @@ def shells(grid, axis, side):
     return out, float(column.mean())
 
 
+def region_fractions(cemdem, path, zmin_um, zmax_um, regions_um, periodic=False, spacing_um=0.2):
+    """The last frame's solid fraction over zmin-zmax [um] in each region (lo, hi) of distance
+    to the nearest side wall [um]: for other scripts (bench/packing-study.py)."""
+    side = replay_json(cemdem, path, zmin_um, zmax_um, [])["area_m2"] ** 0.5
+    grid, axis = solid(frame_spheres(cemdem, path, []), side, zmin_um * 1e-6, zmax_um * 1e-6, spacing_um * 1e-6,
+                       periodic)
+    d = np.minimum(axis, side - axis)
+    wall = np.minimum(d[:, None], d[None, :]) * 1e6
+    column = grid.mean(axis=2)
+    return [float(column[(wall >= lo) & (wall < hi)].mean()) for lo, hi in regions_um]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("recordings", nargs="+")
