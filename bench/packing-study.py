@@ -384,10 +384,9 @@ def wall_regions(cemdem, path):
     """The lowest three levels' solid fraction within EDGE_UM of the side walls and beyond
     CORE_UM from them (bench/wall-gap.py, which needs numpy), or None without numpy."""
     spec = importlib.util.spec_from_file_location("wall_gap", os.path.join(ROOT, "bench", "wall-gap.py"))
-    try:
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    except ImportError:
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    if module.np is None:
         print("numpy missing: the columns by distance to the walls stay empty", file=sys.stderr)
         return None
     return module.region_fractions(cemdem, path, 0.0, 3.0 / 7.0 * BOX_HEIGHT_UM,

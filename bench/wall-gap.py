@@ -26,23 +26,32 @@ import subprocess
 import sys
 import tempfile
 
-import numpy as np
+try:
+    import numpy as np
+except ImportError:
+    np = None
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHELLS_UM = [0.0, 2.0, 5.0, 10.0, 20.0, float("inf")]
 
 
+def replay(cemdem, args):
+    """`cemdem replay` with `args`, its standard output; its own error message where it fails."""
+    done = subprocess.run([cemdem, "replay"] + args, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"cemdem replay {' '.join(args)}: {done.stderr.strip()}")
+    return done.stdout
+
+
 def replay_json(cemdem, path, zmin, zmax, when):
-    out = subprocess.run([cemdem, "replay", path, "--json", "--levels", "1", "--zmin", f"{zmin:g}", "--zmax",
-                          f"{zmax:g}"] + when, check=True, capture_output=True, text=True).stdout
-    return json.loads(out)
+    return json.loads(replay(cemdem, [path, "--json", "--levels", "1", "--zmin", f"{zmin:g}", "--zmax", f"{zmax:g}"] + when))
 
 
 def frame_spheres(cemdem, path, when):
     """The chosen frame's sphere centres and radii [m], an array of rows x, y, z, r."""
     with tempfile.TemporaryDirectory() as tmp:
         csv = os.path.join(tmp, "frame.csv")
-        subprocess.run([cemdem, "replay", path, "--export-start", csv] + when, check=True, capture_output=True)
+        replay(cemdem, [path, "--export-start", csv] + when)
         return np.genfromtxt(csv, delimiter=",", skip_header=1, usecols=(0, 1, 2, 3))
 
 
@@ -117,6 +126,8 @@ def main():
     parser.add_argument("--time", type=float, help="the last frame at or before this simulated time [s]; default the last")
     parser.add_argument("--pairs", action="store_true", help="recordings in pairs, with adhesion first: print ratios")
     args = parser.parse_args()
+    if np is None:
+        sys.exit("bench/wall-gap.py needs numpy: pip install numpy")
     if args.pairs and len(args.recordings) % 2:
         sys.exit("--pairs needs an even number of recordings: with adhesion, without, ...")
     if not 0.0 <= args.zmin < args.zmax:
