@@ -91,29 +91,29 @@ def in_band(spheres, zmin, zmax):
     return spheres[(spheres[:, 2] + spheres[:, 3] > zmin) & (spheres[:, 2] - spheres[:, 3] < zmax)]
 
 
-def shells(grid, axis, side):
-    """The solid fraction in each shell of SHELLS_UM by distance to the nearest side wall, and
-    in the whole cross-section."""
+def fractions(grid, axis, side, regions_um):
+    """The solid fraction in each region (lo, hi) of distance to the nearest side wall [um]."""
     d = np.minimum(axis, side - axis)
     wall = np.minimum(d[:, None], d[None, :]) * 1e6
     column = grid.mean(axis=2)
     out = []
-    for lo, hi in zip(SHELLS_UM, SHELLS_UM[1:]):
+    for lo, hi in regions_um:
         mask = (wall >= lo) & (wall < hi)
         out.append(float(column[mask].mean()) if mask.any() else float("nan"))
-    return out, float(column.mean())
+    return out
 
 
-def region_fractions(cemdem, path, zmin_um, zmax_um, regions_um, periodic=False, spacing_um=0.2):
-    """The last frame's solid fraction over zmin-zmax [um] in each region (lo, hi) of distance
-    to the nearest side wall [um]: for other scripts (bench/packing-study.py)."""
-    side = replay_json(cemdem, path, zmin_um, zmax_um, [])["area_m2"] ** 0.5
+def shells(grid, axis, side):
+    """The solid fraction in each shell of SHELLS_UM, and in the whole cross-section."""
+    return fractions(grid, axis, side, list(zip(SHELLS_UM, SHELLS_UM[1:]))), float(grid.mean())
+
+
+def region_fractions(cemdem, path, side, zmin_um, zmax_um, regions_um, periodic=False, spacing_um=0.2):
+    """The last frame's solid fraction over zmin-zmax [um] in a box of side `side` [m], in each
+    region (lo, hi) of distance to the nearest side wall [um]: for bench/packing-study.py."""
     grid, axis = solid(frame_spheres(cemdem, path, []), side, zmin_um * 1e-6, zmax_um * 1e-6, spacing_um * 1e-6,
                        periodic)
-    d = np.minimum(axis, side - axis)
-    wall = np.minimum(d[:, None], d[None, :]) * 1e6
-    column = grid.mean(axis=2)
-    return [float(column[(wall >= lo) & (wall < hi)].mean()) for lo, hi in regions_um]
+    return fractions(grid, axis, side, regions_um)
 
 
 def main():
