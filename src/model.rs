@@ -8,6 +8,7 @@
 //! pi sqrt(m_eff / k_well), divided by the same safety factor. Without this bound the
 //! quick scene's pairs oscillate unstably in the well and the run blows up.
 
+use crate::physics::GapLaw;
 use crate::physics::adhesion::{Adhesion, SurfaceForces, cutoff_gap, secondary_minimum, steepest_wall};
 use crate::physics::contact::{SpringDashpot, effective_mass};
 use crate::physics::drag::stokes_coefficient;
@@ -17,6 +18,7 @@ use crate::physics::friction::{
 use crate::physics::material::{Fluid, Material};
 use crate::physics::pair::{ContactRules, DampingRule, MaterialPair, NoStiffness, StiffnessRule, SurfaceTerms};
 use crate::physics::stability::{cluster_stable_step, max_stable_step, mean_restitution_at_step};
+use crate::physics::van_der_waals::{SpherePlane, VanDerWaals};
 use crate::scene::schema::DampingVelocity;
 use crate::scene::{CutoffRule, Scene};
 use std::f64::consts::PI;
@@ -143,15 +145,16 @@ pub struct Wall {
     pub radians: f64,
 }
 
-/// The interaction of one pair of particles.
+/// The interaction of one pair of particles, or of a particle and a wall that attracts it
+/// (`Interaction<SpherePlane>`, the effective mass the particle's own).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Interaction {
-    pub adhesion: Option<Adhesion>,
+pub struct Interaction<V = VanDerWaals> {
+    pub adhesion: Option<Adhesion<V>>,
     pub contact: SpringDashpot,
     pub effective_mass: f64,
 }
 
-impl Interaction {
+impl<V: GapLaw + Copy> Interaction<V> {
     /// The stiffest well outside contact, if the double layer makes one: (gap [m], stiffness
     /// [N/m], half period pi sqrt(m_eff / k) [s]).
     pub fn well(&self) -> Option<(f64, f64, f64)> {
@@ -207,6 +210,10 @@ pub struct Model {
     pairs: Vec<MaterialPair>,
     /// Adhesion cutoff gap per pair of materials [m]; zero when adhesion is off.
     cutoffs: Vec<f64>,
+    /// The walls' material where they attract the particles (`walls.material`).
+    pub wall_material: Option<usize>,
+    /// Adhesion cutoff gap of each material with the walls [m]; zero when they do not attract.
+    wall_cutoffs: Vec<f64>,
     pub safety_factor: f64,
     /// Factor on every particle's inertia (not its weight): `time.mass_scale`.
     pub mass_scale: f64,
@@ -296,6 +303,8 @@ impl Model {
             buoyancy: spec.forces.buoyancy,
             pairs,
             cutoffs: vec![0.0; n * n],
+            wall_material: scene.wall_material,
+            wall_cutoffs: vec![0.0; n],
             safety_factor: spec.time.safety_factor.unwrap_or(10.0),
             mass_scale: spec.time.mass_scale.unwrap_or(1.0),
             stokes_time_floor: spec.time.stokes_time_floor_s,
@@ -354,6 +363,19 @@ impl Model {
                 model.cutoffs[mi * n + mj] = cutoff;
                 model.cutoffs[mj * n + mi] = cutoff;
             }
+            if let Some(w) = model.wall_material.filter(|_| terms.any()) {
+                let mut cutoff: f64 = 0.0;
+                for &r in &samples(mi) {
+                    cutoff = cutoff.max(match scene.cutoff {
+                        CutoffRule::Gap(g) => g,
+                        CutoffRule::WeightFraction(f) => {
+                            let weight = g_ref * model.mass(mi, r);
+                            cutoff_gap(&model.pair(mi, w).plane_forces(r, terms), f * weight, MAX_CUTOFF)
+                        }
+                    });
+                }
+                model.wall_cutoffs[mi] = cutoff;
+            }
         }
         for mi in 0..n {
             for mj in mi..n {
@@ -391,21 +413,7 @@ impl Model {
                                 model.offer_mode(&format!("{pair_name}, {mode} mode"), &spring, mass);
                             }
                         }
-                        if let Some((gap, k, half_period)) = c.well() {
-                            let description =
-                                format!("{pair_name} in the well at {:.3} nm (k = {k:.3e} N/m)", gap * 1e9);
-                            model.offer_scale(description, half_period, "the well's half period");
-                        }
-                        if let Some(w) = c.wall(model.approach_speed) {
-                            let description = format!(
-                                "{pair_name} on the double-layer wall at {:.3} nm (k = {:.3e} N/m, {:.2} radians per step at c = 10 for approaches up to {:.2e} m/s)",
-                                w.gap * 1e9,
-                                w.stiffness,
-                                w.radians,
-                                model.approach_speed
-                            );
-                            model.offer_scale(description, w.time_scale, "the wall's time scale");
-                        }
+                        model.offer_surface_scales(&c, &pair_name);
                     }
                 }
             }
@@ -414,14 +422,16 @@ impl Model {
                     model.wall_contact(mi, r).map_err(|reason| ModelError::Stiffness { file: file.clone(), reason })?;
                 let mass = model.inertial_mass(mi, r);
                 let tc = wall.collision_time(mass);
-                let name = || format!("{} particle of radius {:.3} um on a wall", model.materials[mi].name, r * 1e6);
+                let wall_name = format!("{} particle of radius {:.3} um on a wall", model.materials[mi].name, r * 1e6);
                 if tc < model.critical.collision_time {
-                    model.critical = CriticalPair { description: name(), collision_time: tc, scale: "t_c" };
+                    model.critical = CriticalPair { description: wall_name.clone(), collision_time: tc, scale: "t_c" };
                 }
-                model.damped_limit.offer(name, &wall, mass, model.damping_velocity);
+                model.damped_limit.offer(|| wall_name.clone(), &wall, mass, model.damping_velocity);
+                if let Some(attracting) = model.attracting_wall(mi, r) {
+                    model.offer_surface_scales(&attracting, &wall_name);
+                }
                 if let Some(law) = model.tangential {
                     let modes = tangential_oscillators(&law, &law.walls, &wall, mass, model.inertia(mi, r), r);
-                    let wall_name = name();
                     for (mode, spring, m) in modes {
                         model.offer_mode(&format!("{wall_name}, {mode} mode"), &spring, m);
                     }
@@ -584,6 +594,25 @@ impl Model {
         Some(format!("dt = {:.4e} s exceeds the stable step {bound}: the run may blow up or create energy", self.dt))
     }
 
+    /// Offers the time scales of an interaction's surface forces outside contact to Eq 28's
+    /// shortest one: the half period of the double layer's well, the time scale of its wall.
+    fn offer_surface_scales<V: GapLaw + Copy>(&mut self, c: &Interaction<V>, name: &str) {
+        if let Some((gap, k, half_period)) = c.well() {
+            let description = format!("{name} in the well at {:.3} nm (k = {k:.3e} N/m)", gap * 1e9);
+            self.offer_scale(description, half_period, "the well's half period");
+        }
+        if let Some(w) = c.wall(self.approach_speed) {
+            let description = format!(
+                "{name} on the double-layer wall at {:.3} nm (k = {:.3e} N/m, {:.2} radians per step at c = 10 for approaches up to {:.2e} m/s)",
+                w.gap * 1e9,
+                w.stiffness,
+                w.radians,
+                self.approach_speed
+            );
+            self.offer_scale(description, w.time_scale, "the wall's time scale");
+        }
+    }
+
     /// Offers a time scale [s] of `scale`'s kind to Eq 28's shortest one.
     fn offer_scale(&mut self, description: String, time_scale: f64, scale: &'static str) {
         if time_scale < self.critical.collision_time {
@@ -726,10 +755,36 @@ impl Model {
         Some(strongest)
     }
 
-    /// Contact with a wall: the stiffness of a like pair of equal spheres, damping for the
-    /// particle's own mass (the wall is infinitely heavy); walls do not adhere.
+    /// Contact with a wall, damping for the particle's own mass (the wall is infinitely
+    /// heavy). Walls that attract (`walls.material`) take Eq 26's stiffness from their own
+    /// sphere-plane law; walls that do not, that of a like pair of equal spheres.
     pub fn wall_contact(&self, m: usize, r: f64) -> Result<SpringDashpot, NoStiffness> {
-        self.rules.contact(self.pair(m, m), r, r, self.inertial_mass(m, r), self.terms)
+        let mass = self.inertial_mass(m, r);
+        match self.wall_material {
+            None => self.rules.contact(self.pair(m, m), r, r, mass, self.terms),
+            Some(w) => self.rules.wall_contact(self.pair(m, w), r, mass, self.terms),
+        }
+    }
+
+    /// The adhesion of a particle of material `m` and radius `r` [m] to a wall that attracts
+    /// it: the sphere-plane law (Eq 5 and 8 with the second radius infinite) with the in-contact
+    /// rule and the shifted cutoff of two particles (PHYSICS.md items 7-8). `None` where the
+    /// walls do not attract or no surface force is on.
+    pub fn wall_adhesion(&self, m: usize, r: f64) -> Option<Adhesion<SpherePlane>> {
+        let w = self.wall_material.filter(|_| self.terms.any())?;
+        Some(Adhesion::new(self.pair(m, w).plane_forces(r, self.terms), self.wall_cutoffs[m]))
+    }
+
+    /// Adhesion cutoff gap of material `m` with the walls [m]; zero where they do not attract.
+    pub fn wall_cutoff(&self, m: usize) -> f64 {
+        self.wall_cutoffs[m]
+    }
+
+    /// A particle on a wall that attracts it, for the time step: its adhesion and contact.
+    fn attracting_wall(&self, m: usize, r: f64) -> Option<Interaction<SpherePlane>> {
+        let adhesion = Some(self.wall_adhesion(m, r)?);
+        let contact = self.wall_contact(m, r).ok()?;
+        Some(Interaction { adhesion, contact, effective_mass: self.inertial_mass(m, r) })
     }
 }
 
@@ -757,6 +812,25 @@ mod tests {
         assert!((radians(10.0 * top) - 1.0 / 3.0).abs() < 1e-15, "{}", radians(10.0 * top));
         // Settling at the Stokes speed of the largest sphere is far too slow to cross it.
         assert!(model.approach_speed < 1e-3 && model.approach_speed < top / 3.0, "{}", model.approach_speed);
+    }
+
+    /// A wall that attracts has a well outside contact as a pair does, as stiff for its mass
+    /// (twice the pair's adhesion against the particle's whole mass): in the quick scene, the
+    /// finest clinker's well at a clinker wall is a little stiffer than that of two, and sets
+    /// the step; with walls that do not attract, the pair's well does.
+    #[test]
+    fn the_time_step_sees_the_well_of_a_wall_that_attracts() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/quick.toml"));
+        let inert = Model::new(&Scene::load(path).unwrap()).unwrap();
+        let walls = Scene::load_with(path, &["walls.material=\"clinker\"".to_string()]).unwrap();
+        let attracting = Model::new(&walls).unwrap();
+        assert!(inert.critical.description.contains("pair"), "{}", inert.critical.description);
+        let critical = &attracting.critical;
+        assert!(critical.description.contains("on a wall in the well"), "{}", critical.description);
+        let r = walls.radius_bounds()[0].unwrap().0;
+        let wall = attracting.attracting_wall(0, r).unwrap();
+        assert_eq!(critical.collision_time, wall.well().unwrap().2);
+        assert!(attracting.dt_stable < inert.dt_stable);
     }
 
     /// The paper's three materials: unlike pairs and unequal radii, both ways round.

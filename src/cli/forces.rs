@@ -76,6 +76,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         (model.mass(m, r) / beta, model.inertial_mass(m, r) / beta)
     };
     let taus = [stokes(mi, r1), stokes(mj, r2)];
+    let wall = model.wall_adhesion(mi, r1);
     if args.json {
         let out = json!({
             "pair": names,
@@ -89,6 +90,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
             "cutoff_m": cutoff,
             "stokes_time_s": [taus[0].0, taus[1].0],
             "inertial_stokes_time_s": [taus[0].1, taus[1].1],
+            "wall_adhesion_in_contact_n": wall.map(|l| l.in_contact()),
+            "wall_cutoff_m": wall.map(|l| l.cutoff),
             "rows": rows.iter().map(|(d, fv, fe, fa)| json!({"d_m": d, "f_vdw_n": fv, "f_edl_n": fe, "f_adh_n": fa})).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -147,6 +150,16 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("scene dt        {:.4e} s, set by {}", model.dt, model.dt_rule);
         println!("adhesion cutoff {:.4} nm", cutoff / NM);
         println!("F_adh in contact {:.4e} N", inter.adhesion.map_or(0.0, |l| l.in_contact()));
+        if let Some(law) = wall {
+            println!(
+                "walls attract   the {} particle ({} walls, sphere-plane Eq 5 and 8): F_adh {:.4e} N in contact, cutoff {:.4} nm, contact stiffness {:.4e} N/m",
+                names[0],
+                model.materials[model.wall_material.expect("walls that attract have a material")].name,
+                law.in_contact(),
+                law.cutoff / NM,
+                model.wall_contact(mi, r1)?.stiffness
+            );
+        }
         if let Some(law) = &model.tangential {
             print_tangential(&model, law, &inter, (mi, r1), (mj, r2));
         }

@@ -1,5 +1,7 @@
 //! The box: a floor at z = 0, side walls or periodic sides, open at the top.
 
+use crate::physics::adhesion::Adhesion;
+use crate::physics::van_der_waals::SpherePlane;
 use glam::DVec3;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +52,20 @@ impl Domain {
             f.x -= pull(r - (self.size.x - p.x), v.x);
             f.y += push(r - p.y, v.y);
             f.y -= pull(r - (self.size.y - p.y), v.y);
+        }
+        f
+    }
+
+    /// The attraction of the walls within reach on a sphere at `p` of radius `r` whose
+    /// adhesion to a wall is `law` [N]: each pulls it along the wall's normal by the applied
+    /// adhesion at their gap, held at its contact value in overlap. Only walls that attract
+    /// (`walls.material`) call this.
+    pub fn wall_pull(&self, p: DVec3, r: f64, law: &Adhesion<SpherePlane>) -> DVec3 {
+        let pull = |gap: f64| law.adhesion(gap);
+        let mut f = DVec3::new(0.0, 0.0, -pull(p.z - r));
+        if !self.periodic_sides {
+            f.x += pull(self.size.x - p.x - r) - pull(p.x - r);
+            f.y += pull(self.size.y - p.y - r) - pull(p.y - r);
         }
         f
     }

@@ -15,6 +15,8 @@
 
 use super::domain::Domain;
 use super::state::{Kinematics, State};
+use crate::physics::adhesion::Adhesion;
+use crate::physics::van_der_waals::SpherePlane;
 use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -49,13 +51,26 @@ struct Fixed<'s> {
     drag: &'s [f64],
     wall_stiffness: &'s [f64],
     wall_damping: &'s [f64],
+    /// Empty where the walls do not attract.
+    wall_adhesion: &'s [Adhesion<SpherePlane>],
 }
 
 impl<'s> Fixed<'s> {
     /// The arrays the pass writes (velocities, kinematics, forces), and the rest.
     fn split(state: &'s mut State) -> (&'s mut [DVec3], &'s mut [Kinematics], &'s mut [DVec4], Fixed<'s>) {
-        let State { velocity, kinematics, force, inv_mass, body_force, drag, wall_stiffness, wall_damping, .. } = state;
-        (velocity, kinematics, force, Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping })
+        let State {
+            velocity,
+            kinematics,
+            force,
+            inv_mass,
+            body_force,
+            drag,
+            wall_stiffness,
+            wall_damping,
+            wall_adhesion,
+            ..
+        } = state;
+        (velocity, kinematics, force, Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping, wall_adhesion })
     }
 }
 
@@ -68,7 +83,7 @@ impl KickDrift<'_> {
             .zip(kinematics.par_chunks_mut(CHUNK))
             .zip(force.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, ((v, kin), f))| self.pass(v, kin, f, &fixed, c * CHUNK))
+            .map(|(c, ((v, kin), f))| self.pass_of(v, kin, f, &fixed, c * CHUNK))
             .reduce(|| (0.0, 0.0), two_largest)
     }
 
@@ -76,12 +91,29 @@ impl KickDrift<'_> {
     pub fn range(&self, state: &mut State, particles: Range<usize>) -> (f64, f64) {
         let (velocity, kinematics, force, fixed) = Fixed::split(state);
         let p = particles;
-        self.pass(&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()], &fixed, p.start)
+        self.pass_of(&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()], &fixed, p.start)
+    }
+
+    /// [`KickDrift::pass`] with the walls' attraction where they attract: the loop of a scene
+    /// whose walls do not holds no test of it.
+    fn pass_of(
+        &self,
+        v: &mut [DVec3],
+        kin: &mut [Kinematics],
+        f: &mut [DVec4],
+        fixed: &Fixed,
+        start: usize,
+    ) -> (f64, f64) {
+        if fixed.wall_adhesion.is_empty() {
+            self.pass::<false>(v, kin, f, fixed, start)
+        } else {
+            self.pass::<true>(v, kin, f, fixed, start)
+        }
     }
 
     /// The pass over the particles from `start` whose velocities, kinematics and forces are
     /// `v`, `kin` and `f`.
-    fn pass(
+    fn pass<const ATTRACTING_WALLS: bool>(
         &self,
         v: &mut [DVec3],
         kin: &mut [Kinematics],
@@ -95,6 +127,7 @@ impl KickDrift<'_> {
         let (im, body, drag) =
             (&fixed.inv_mass[range.clone()], &fixed.body_force[range.clone()], &fixed.drag[range.clone()]);
         let (wk, wg) = (&fixed.wall_stiffness[range.clone()], &fixed.wall_damping[range.clone()]);
+        let pull = if ATTRACTING_WALLS { &fixed.wall_adhesion[range.clone()] } else { &[] };
         let reference = (self.reference.len() >= range.end).then(|| &self.reference[range]);
         let mut moved = (0.0, 0.0);
         for i in 0..v.len() {
@@ -110,6 +143,9 @@ impl KickDrift<'_> {
             let r = kin[i].position[3];
             kin[i].set(x, vp);
             f[i] = own_force(domain, x, vp, body[i], drag[i], r, &wk[i], &wg[i]).extend(0.0);
+            if ATTRACTING_WALLS {
+                f[i] += attraction(domain, x, r, &pull[i]).extend(0.0);
+            }
             let d2 = reference.map_or(f64::INFINITY, |reference| x.distance_squared(reference[i]));
             // A branch that is almost never taken, instead of a chain of maxima from one
             // particle to the next.
@@ -139,6 +175,13 @@ fn own_force(domain: &Domain, x: DVec3, v: DVec3, body: f64, drag: f64, r: f64, 
     if domain.touches_wall(x, r) { free + domain.wall_force(x, v, r, *k, *g) } else { free }
 }
 
+/// The attraction of walls that attract (`walls.material`) on a particle [N], zero beyond
+/// their reach: the radius and the cutoff.
+#[inline(always)]
+fn attraction(domain: &Domain, x: DVec3, r: f64, law: &Adhesion<SpherePlane>) -> DVec3 {
+    if domain.touches_wall(x, r + law.cutoff) { domain.wall_pull(x, r, law) } else { DVec3::ZERO }
+}
+
 /// Sets `force` to the body, drag and wall forces at the present state (the start of a run).
 pub fn own_forces(state: &mut State, domain: &Domain) {
     for i in 0..state.len() {
@@ -153,6 +196,10 @@ pub fn own_forces(state: &mut State, domain: &Domain) {
             &state.wall_damping[i],
         )
         .extend(0.0);
+        if let Some(law) = state.wall_adhesion.get(i) {
+            let pull = attraction(domain, state.position(i), state.radius[i], law);
+            state.force[i] += pull.extend(0.0);
+        }
     }
 }
 

@@ -2,7 +2,9 @@
 
 use super::history::History;
 use crate::model::Model;
+use crate::physics::adhesion::Adhesion;
 use crate::physics::friction::rotational_drag_coefficient;
+use crate::physics::van_der_waals::SpherePlane;
 use crate::scene::insertion::Seeded;
 use glam::{DVec3, DVec4};
 
@@ -153,6 +155,9 @@ pub struct State {
     /// Wall contact stiffness [N/m] and damping [kg/s].
     pub wall_stiffness: Vec<f64>,
     pub wall_damping: Vec<f64>,
+    /// Each particle's adhesion to the walls, in scenes whose walls attract (`walls.material`);
+    /// empty in the others.
+    pub wall_adhesion: Vec<Adhesion<SpherePlane>>,
     /// Spins, torques and wall histories, in scenes with tangential mechanics.
     pub rotation: Option<Rotation>,
 }
@@ -183,6 +188,7 @@ impl State {
             s.body_force.push(model.body_force(p.material, p.radius));
             s.wall_stiffness.push(wall.stiffness);
             s.wall_damping.push(wall.damping);
+            s.wall_adhesion.extend(model.wall_adhesion(p.material, p.radius));
             if let Some(law) = &model.tangential {
                 let r = s.rotation.get_or_insert_with(Rotation::default);
                 r.omega.push(DVec3::ZERO);
@@ -231,6 +237,9 @@ impl State {
         apply(&mut self.body_force, order);
         apply(&mut self.wall_stiffness, order);
         apply(&mut self.wall_damping, order);
+        if !self.wall_adhesion.is_empty() {
+            apply(&mut self.wall_adhesion, order);
+        }
         if let Some(r) = &mut self.rotation {
             r.permute(order);
         }
@@ -249,6 +258,7 @@ impl State {
             + b(&self.body_force)
             + b(&self.wall_stiffness)
             + b(&self.wall_damping)
+            + b(&self.wall_adhesion)
             + self.rotation.as_ref().map_or(0, Rotation::bytes)
     }
 

@@ -5,21 +5,23 @@ use super::GapLaw;
 use super::double_layer::DoubleLayer;
 use super::van_der_waals::VanDerWaals;
 
-/// The bare superposition of Eq 12, F_adh = F_vdW - F_EDL, with either term switched off.
+/// The bare superposition of Eq 12, F_adh = F_vdW - F_EDL, with either term switched off;
+/// between two spheres ([`VanDerWaals`]) or a sphere and a wall
+/// ([`crate::physics::van_der_waals::SpherePlane`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SurfaceForces {
-    pub van_der_waals: Option<VanDerWaals>,
+pub struct SurfaceForces<V = VanDerWaals> {
+    pub van_der_waals: Option<V>,
     pub double_layer: Option<DoubleLayer>,
 }
 
-impl SurfaceForces {
+impl<V: GapLaw + Copy> SurfaceForces<V> {
     /// F_adh(d) of Eq 12 [N]: positive for net attraction, negative for net repulsion.
     pub fn adhesion(&self, gap: f64) -> f64 {
         -self.force(gap)
     }
 }
 
-impl GapLaw for SurfaceForces {
+impl<V: GapLaw + Copy> GapLaw for SurfaceForces<V> {
     fn energy(&self, gap: f64) -> f64 {
         self.van_der_waals.map_or(0.0, |l| l.energy(gap)) + self.double_layer.map_or(0.0, |l| l.energy(gap))
     }
@@ -38,8 +40,8 @@ impl GapLaw for SurfaceForces {
 ///
 /// The energy is the matching shifted-force potential, so `force == -dU/dd` everywhere.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Adhesion {
-    pub bare: SurfaceForces,
+pub struct Adhesion<V = VanDerWaals> {
+    pub bare: SurfaceForces<V>,
     /// Cutoff gap d_c [m].
     pub cutoff: f64,
     /// F_adh(d_c) [N], subtracted inside the cutoff.
@@ -48,8 +50,8 @@ pub struct Adhesion {
     energy_at_cutoff: f64,
 }
 
-impl Adhesion {
-    pub fn new(bare: SurfaceForces, cutoff: f64) -> Self {
+impl<V: GapLaw + Copy> Adhesion<V> {
+    pub fn new(bare: SurfaceForces<V>, cutoff: f64) -> Self {
         Adhesion { bare, cutoff, shift: bare.adhesion(cutoff), energy_at_cutoff: bare.energy(cutoff) }
     }
 
@@ -69,7 +71,7 @@ impl Adhesion {
     }
 }
 
-impl GapLaw for Adhesion {
+impl<V: GapLaw + Copy> GapLaw for Adhesion<V> {
     fn energy(&self, gap: f64) -> f64 {
         if gap >= self.cutoff {
             0.0
@@ -95,7 +97,7 @@ impl GapLaw for Adhesion {
 /// `max_gap` [m]. Beyond the double layer's few Debye lengths the force is van der Waals
 /// alone and falls monotonically, so a geometric scan brackets the last crossing and a
 /// bisection refines it.
-pub fn cutoff_gap(bare: &SurfaceForces, threshold: f64, max_gap: f64) -> f64 {
+pub fn cutoff_gap<V: GapLaw + Copy>(bare: &SurfaceForces<V>, threshold: f64, max_gap: f64) -> f64 {
     let mut last_above = 0.0;
     let mut d = 1e-11;
     while d < max_gap {
@@ -124,7 +126,7 @@ pub fn cutoff_gap(bare: &SurfaceForces, threshold: f64, max_gap: f64) -> f64 {
 /// pair sits in a well of stiffness dF_adh/dd. Verlet must resolve its oscillation as well as
 /// the contact's, so the time step counts it beside Eq 24. Returns (gap [m], stiffness [N/m])
 /// of the stiffest such well below `max_gap`.
-pub fn secondary_minimum(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64)> {
+pub fn secondary_minimum<V: GapLaw + Copy>(bare: &SurfaceForces<V>, max_gap: f64) -> Option<(f64, f64)> {
     let mut best: Option<(f64, f64)> = None;
     let (mut d, mut f) = (1e-12, bare.adhesion(1e-12));
     while d < max_gap {
@@ -152,7 +154,7 @@ pub fn secondary_minimum(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64
 /// approaching pair as a spring of stiffness dF_adh/dd > 0. Returns (gap [m], stiffness
 /// [N/m]) of the largest such slope, from the slope at 160 gaps per decade between 1e-12 m
 /// and `max_gap` refined by a golden-section search, or `None` where the law has no wall.
-pub fn steepest_wall(bare: &SurfaceForces, max_gap: f64) -> Option<(f64, f64)> {
+pub fn steepest_wall<V: GapLaw + Copy>(bare: &SurfaceForces<V>, max_gap: f64) -> Option<(f64, f64)> {
     let slope = |d: f64| {
         let h = d * 1e-4;
         (bare.adhesion(d + h) - bare.adhesion(d - h)) / (2.0 * h)
@@ -219,6 +221,27 @@ mod tests {
                     let gaps: Vec<f64> =
                         gaps_nm_0_05_to_100().into_iter().filter(|&d| (d - 80e-9).abs() > 1e-10).collect();
                     assert_force_is_minus_energy_gradient(&applied, &gaps, &format!("applied {i}-{j} x{ratio}"));
+                }
+            }
+        }
+    }
+
+    /// The same for a sphere and a wall (Eq 5 and 8 with the second radius infinite), bare and
+    /// applied, for every particle material against every wall material.
+    #[test]
+    fn the_sphere_plane_force_is_minus_its_energy_gradient_for_every_wall() {
+        use crate::physics::pair::{MaterialPair, SurfaceTerms};
+        let (m, fluid) = table1();
+        for i in 0..3 {
+            for w in 0..3 {
+                for r in [0.75e-6, 7.5e-6] {
+                    let law = MaterialPair::new(&m[i], &m[w], &fluid).plane_forces(r, SurfaceTerms::ALL);
+                    let what = format!("sphere {i} on wall {w}, R = {r:e} m");
+                    assert_force_is_minus_energy_gradient(&law, &gaps_nm_0_05_to_100(), &what);
+                    let applied = Adhesion::new(law, 80e-9);
+                    let gaps: Vec<f64> =
+                        gaps_nm_0_05_to_100().into_iter().filter(|&d| (d - 80e-9).abs() > 1e-10).collect();
+                    assert_force_is_minus_energy_gradient(&applied, &gaps, &format!("applied, {what}"));
                 }
             }
         }

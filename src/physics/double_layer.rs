@@ -26,6 +26,16 @@ impl DoubleLayer {
     /// parameter `kappa` [1/m] and surface potentials `psi1`, `psi2` [V].
     pub fn new(r1: f64, r2: f64, eps: f64, kappa: f64, psi1: f64, psi2: f64) -> Self {
         let a = r1 * r2 / (r1 + r2);
+        Self::with_radius(a, eps, kappa, psi1, psi2)
+    }
+
+    /// The law between a sphere of contact radius `r` [m] and a flat wall: Eq 8's Derjaguin
+    /// radius a = R1 R2 / (R1 + R2) in the limit R2 -> infinity, a = R.
+    pub fn sphere_plane(r: f64, eps: f64, kappa: f64, psi1: f64, psi2: f64) -> Self {
+        Self::with_radius(r, eps, kappa, psi1, psi2)
+    }
+
+    fn with_radius(a: f64, eps: f64, kappa: f64, psi1: f64, psi2: f64) -> Self {
         DoubleLayer { energy_scale: 4.0 * std::f64::consts::PI * a * eps * VACUUM_PERMITTIVITY * psi1 * psi2, kappa }
     }
 }

@@ -6,7 +6,7 @@ use super::adhesion::SurfaceForces;
 use super::contact::{SpringDashpot, damping_for_restitution, stiffness_for_quarter_radius_overlap};
 use super::double_layer::DoubleLayer;
 use super::material::{Fluid, Material, hamaker_constant};
-use super::van_der_waals::VanDerWaals;
+use super::van_der_waals::{SpherePlane, VanDerWaals};
 
 /// Surface forces act at the contact radius R_c = R / 10 of each particle (Eq 11).
 pub const CONTACT_RADIUS_FRACTION: f64 = 0.1;
@@ -62,6 +62,21 @@ impl MaterialPair {
             }),
         }
     }
+
+    /// The bare surface forces between a particle of radius `r` [m] and a flat wall of the
+    /// pair's other material: the limit of [`MaterialPair::surface_forces`] for a second
+    /// sphere of infinite radius, the particle's surface forces acting at its contact radius.
+    pub fn plane_forces(&self, r: f64, terms: SurfaceTerms) -> SurfaceForces<SpherePlane> {
+        let rc = r * CONTACT_RADIUS_FRACTION;
+        SurfaceForces {
+            van_der_waals: terms.van_der_waals.then_some(SpherePlane { hamaker: self.hamaker, r: rc }),
+            double_layer: terms.double_layer.then(|| DoubleLayer {
+                energy_scale: DoubleLayer::sphere_plane(rc, self.fluid_permittivity, self.kappa, 1.0, 1.0).energy_scale
+                    * self.potential_product,
+                kappa: self.kappa,
+            }),
+        }
+    }
 }
 
 /// How each contact gets its stiffness.
@@ -100,11 +115,11 @@ pub struct ContactRules {
 /// Why a contact could not be given a stiffness.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "Eq 26 gives no stiffness for radii {r1:e} m and {r2:e} m: the Hamaker constant {hamaker:e} J is not attractive; set contact.stiffness_n_per_m"
+    "Eq 26 gives no stiffness for {between}: the Hamaker constant {hamaker:e} J is not attractive; set contact.stiffness_n_per_m"
 )]
 pub struct NoStiffness {
-    pub r1: f64,
-    pub r2: f64,
+    /// What touches: the two radii, or a radius and a wall.
+    pub between: String,
     pub hamaker: f64,
 }
 
@@ -119,11 +134,41 @@ impl ContactRules {
         m_eff: f64,
         applied: SurfaceTerms,
     ) -> Result<SpringDashpot, NoStiffness> {
+        let at = |terms| pair.surface_forces(r1, r2, terms).adhesion(0.0);
+        self.spring(at, r1.min(r2), m_eff, applied)
+            .ok_or_else(|| NoStiffness { between: format!("radii {r1:e} m and {r2:e} m"), hamaker: pair.hamaker })
+    }
+
+    /// The spring-dashpot of a particle of radius `r` [m] and mass `mass` [kg] on a wall that
+    /// attracts it, the pair's other material being the wall's: Eq 26 from the sphere-plane
+    /// law ([`MaterialPair::plane_forces`]) with R_min = R, so that the adhesion holds the
+    /// particle at a quarter of its radius in the wall (Eq 25).
+    pub fn wall_contact(
+        &self,
+        pair: &MaterialPair,
+        r: f64,
+        mass: f64,
+        applied: SurfaceTerms,
+    ) -> Result<SpringDashpot, NoStiffness> {
+        let at = |terms| pair.plane_forces(r, terms).adhesion(0.0);
+        self.spring(at, r, mass, applied)
+            .ok_or_else(|| NoStiffness { between: format!("radius {r:e} m and a wall"), hamaker: pair.hamaker })
+    }
+
+    /// The spring-dashpot for the law whose force at contact with the terms switched on is
+    /// `at(terms)` [N], the smaller radius `r_min` [m] and effective mass `m_eff` [kg];
+    /// `None` where Eq 26 gives no stiffness.
+    #[inline(always)]
+    fn spring(
+        &self,
+        at: impl Fn(SurfaceTerms) -> f64,
+        r_min: f64,
+        m_eff: f64,
+        applied: SurfaceTerms,
+    ) -> Option<SpringDashpot> {
         let stiffness = match self.stiffness {
             StiffnessRule::Constant(k) => k,
             StiffnessRule::QuarterRadiusOverlap => {
-                let r_min = r1.min(r2);
-                let at = |terms| pair.surface_forces(r1, r2, terms).adhesion(0.0);
                 let full = at(SurfaceTerms::ALL);
                 let own = if full > 0.0 { full } else { at(SurfaceTerms { van_der_waals: true, double_layer: false }) };
                 // Each new pair of the neighbour list comes here: no law evaluated twice.
@@ -134,7 +179,7 @@ impl ContactRules {
                 };
                 let at_contact = own.max(applied);
                 if at_contact <= 0.0 {
-                    return Err(NoStiffness { r1, r2, hamaker: pair.hamaker });
+                    return None;
                 }
                 stiffness_for_quarter_radius_overlap(at_contact, r_min)
             }
@@ -143,7 +188,7 @@ impl ContactRules {
             DampingRule::Constant(g) => g,
             DampingRule::Restitution(e) => damping_for_restitution(e, m_eff, stiffness),
         };
-        Ok(SpringDashpot { stiffness, damping })
+        Some(SpringDashpot { stiffness, damping })
     }
 }
 

@@ -62,6 +62,48 @@ impl GapLaw for VanDerWaals {
     }
 }
 
+/// Van der Waals interaction of a sphere of contact radius `r` [m] with a flat wall (a
+/// plane) across the solution, Hamaker constant `hamaker` [J]: Eq 5's limit R2 -> infinity
+/// (H. C. Hamaker, Physica 4, 1058, 1937, the sphere-plate case), with the retardation and
+/// the offset of Eq 2 and 10 as for two spheres:
+///
+/// H(h) = 1/6 [ R / h + R / (h + 2 R) + ln( h / (h + 2 R) ) ]
+///
+/// U(d) = -A f_R(h_v) H(h_v), h_v = d + 0.1 nm, and the force -dU/dd as for [`VanDerWaals`].
+/// Near contact it is twice the attraction of two equal spheres of radius R (R_eff = R
+/// against R / 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpherePlane {
+    pub hamaker: f64,
+    pub r: f64,
+}
+
+impl SpherePlane {
+    /// Geometric term H(h) of the sphere-plate limit of Eq 5 [-] and its derivative dH/dh [1/m].
+    pub fn geometric(&self, h: f64) -> (f64, f64) {
+        let r = self.r;
+        let t = h + 2.0 * r;
+        let (inv_h, inv_t) = (1.0 / h, 1.0 / t);
+        let value = (r * inv_h + r * inv_t + (h * inv_t).ln()) / 6.0;
+        let derivative = (inv_h - inv_t - r * (inv_h * inv_h + inv_t * inv_t)) / 6.0;
+        (value, derivative)
+    }
+}
+
+impl GapLaw for SpherePlane {
+    fn energy(&self, gap: f64) -> f64 {
+        let h = gap + VDW_DISTANCE_OFFSET;
+        -self.hamaker * retardation(h) * self.geometric(h).0
+    }
+
+    fn force(&self, gap: f64) -> f64 {
+        let h = gap + VDW_DISTANCE_OFFSET;
+        let (value, derivative) = self.geometric(h);
+        let (f_r, df_r) = retardation_with_derivative(h);
+        self.hamaker * (f_r * derivative + value * df_r)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -115,5 +157,32 @@ mod tests {
     fn force_is_minus_energy_gradient() {
         let law = VanDerWaals { hamaker: 3.036e-20, r1: 0.08e-6, r2: 0.08e-6 };
         assert_force_is_minus_energy_gradient(&law, &gaps_nm_0_05_to_100(), "van der Waals");
+    }
+
+    #[test]
+    fn the_sphere_plane_force_is_minus_its_energy_gradient() {
+        for r in [0.08e-6, 0.75e-6] {
+            let law = SpherePlane { hamaker: 3.036e-20, r };
+            assert_force_is_minus_energy_gradient(&law, &gaps_nm_0_05_to_100(), "van der Waals, sphere-plane");
+        }
+    }
+
+    /// The plane is the limit of a sphere that grows without bound: Eq 5 with R2 = 1e5 R1
+    /// agrees with the sphere-plate term to 1e-4 (the next order is R1 / R2) from contact to
+    /// a contact radius, and two equal spheres near contact attract half as hard.
+    #[test]
+    fn the_sphere_plane_term_is_the_limit_of_a_sphere_that_grows_without_bound() {
+        let r = 0.2e-6;
+        let plane = SpherePlane { hamaker: 3e-20, r };
+        let huge = VanDerWaals { hamaker: 3e-20, r1: r, r2: 1e5 * r };
+        let mut h = 0.1e-9;
+        while h < r {
+            let (p, s) = (plane.geometric(h), huge.geometric(h));
+            assert_relative_eq!(p.0, s.0, max_relative = 1e-4);
+            assert_relative_eq!(p.1, s.1, max_relative = 1e-4);
+            h *= 1.3;
+        }
+        let pair = VanDerWaals { hamaker: 3e-20, r1: r, r2: r };
+        assert_relative_eq!(plane.force(0.0), 2.0 * pair.force(0.0), max_relative = 1e-2);
     }
 }

@@ -77,6 +77,8 @@ pub struct Scene {
     /// Tangential mechanics; `None` where every friction coefficient is 0, and the contacts
     /// are central as in the paper.
     pub tangential: Option<TangentialLaw>,
+    /// The walls' material (`walls.material`), by index: walls that attract. `None`: they do not.
+    pub wall_material: Option<usize>,
 }
 
 impl Scene {
@@ -354,6 +356,19 @@ impl Validator<'_> {
         self.positive("watchdog.max_speed_m_per_s", spec.watchdog.max_speed_m_per_s)?;
         let skin = self.positive("neighbours.skin_um", spec.neighbours.skin_um.unwrap_or(0.3))? * UM;
         let tangential = self.tangential(&spec)?;
+        let wall_material = match &spec.walls.material {
+            None => None,
+            Some(name) => Some(find_material(&materials, name).ok_or_else(|| {
+                let names: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+                self.err(
+                    "walls.material",
+                    format!(
+                        "unknown material '{name}'; give one of the scene's [[material]] names: {}",
+                        names.join(", ")
+                    ),
+                )
+            })?),
+        };
         let name = spec.name.clone().unwrap_or_else(|| {
             self.path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into())
         });
@@ -372,6 +387,7 @@ impl Validator<'_> {
             cutoff,
             skin,
             tangential,
+            wall_material,
         })
     }
 

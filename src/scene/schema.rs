@@ -195,10 +195,18 @@ pub struct ContactSpec {
     pub rolling_damping_ratio: Option<f64>,
 }
 
-/// Friction of the floor and side walls; each key defaults to its `[contact]` value.
+/// The floor and side walls: their friction, each key defaulting to its `[contact]` value,
+/// and whether they attract the particles.
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct WallsSpec {
+    /// The walls' material, one of the scene's `[[material]]` names: the walls then attract
+    /// the particles with the scene's surface forces (`forces.van_der_waals`,
+    /// `forces.double_layer`) between a sphere and a plane (Eq 5 and 8 with the second radius
+    /// infinite), and a wall contact's stiffness follows Eq 26 from that law. Unset (the
+    /// default), the walls do not attract and a wall contact has the stiffness of a like pair
+    /// of equal spheres.
+    pub material: Option<String>,
     /// Sliding friction coefficient of particle-wall contacts [ratio].
     pub sliding_friction: Option<f64>,
     /// Rolling friction coefficient of particle-wall contacts [ratio].
