@@ -403,10 +403,31 @@ fn forces_json_has_exactly_the_documented_keys() {
             "radii_m",
             "rows",
             "stiffness_n_per_m",
-            "stokes_time_s"
+            "stokes_time_s",
+            "wall_adhesion_in_contact_n",
+            "wall_cutoff_m"
         ]
     );
     assert_eq!(v["pair"], serde_json::json!(["clinker", "clinker"]));
+    // The paper scene's walls do not attract; clinker walls pull twice as hard as a clinker
+    // sphere of the same radius at contact (R_eff = R against R / 2), to the Derjaguin limit.
+    assert!(v["wall_adhesion_in_contact_n"].is_null() && v["wall_cutoff_m"].is_null(), "{v}");
+    let walls: serde_json::Value = serde_json::from_str(&ok(&cemdem(&[
+        "forces",
+        scene,
+        "--pair",
+        "clinker,clinker",
+        "--radii",
+        "0.8,0.8",
+        "--set",
+        "walls.material=\"clinker\"",
+        "--json",
+    ])))
+    .unwrap();
+    let pull = walls["wall_adhesion_in_contact_n"].as_f64().unwrap();
+    let pair = walls["rows"][1]["f_adh_n"].as_f64().unwrap();
+    assert!((pull / pair - 2.0).abs() < 0.01, "{pull:e} N at the wall against {pair:e} N for the pair");
+    assert!(walls["wall_cutoff_m"].as_f64().unwrap() > v["cutoff_m"].as_f64().unwrap());
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     let mut row_keys: Vec<&str> = rows[0].as_object().unwrap().keys().map(String::as_str).collect();
