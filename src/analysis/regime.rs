@@ -108,6 +108,7 @@ pub fn verdicts(model: &Model, finest: &Regime, coarsest: &Regime) -> Vec<String
         if model.buoyancy { "on" } else { "off" },
         100.0 * ratio
     ));
+    out.push(walls(model, coarsest));
     if model.drag {
         out.push("drag: on; it sets every settling speed above".to_string());
     } else {
@@ -117,6 +118,27 @@ pub fn verdicts(model: &Model, finest: &Regime, coarsest: &Regime) -> Vec<String
         );
     }
     out
+}
+
+/// Whether the walls attract, and how hard against the coarsest particle's weight.
+fn walls(model: &Model, coarsest: &Regime) -> String {
+    let Some(w) = model.wall_material else {
+        return if model.terms.any() {
+            "walls: do not attract the particles, and an adhesive bed parts from them (README, \"The adhesive bed and the walls\"); walls.material makes them attract".to_string()
+        } else {
+            "walls: do not attract the particles".to_string()
+        };
+    };
+    let m = model.materials.iter().position(|x| x.name == coarsest.material).expect("the coarsest's material");
+    match model.wall_adhesion(m, coarsest.radius_m) {
+        Some(law) => format!(
+            "walls: of {}, attract the particles (sphere-plane Eq 5 and 8), the coarsest with {:.2e} N in contact, {:.2e} times its weight",
+            model.materials[w].name,
+            law.in_contact(),
+            law.in_contact() / coarsest.weight_n
+        ),
+        None => format!("walls: of {}, but no surface force is on, so they do not attract", model.materials[w].name),
+    }
 }
 
 #[cfg(test)]
@@ -147,5 +169,22 @@ mod tests {
         // PHYSICS.md item 18: F_adh(0) is about 2.3e5 times such a grain's weight.
         assert!((1e5..1e6).contains(&reg.bond), "{}", reg.bond);
         assert!(reg.stokes < 1e-3 && reg.peclet > 10.0, "{reg:?}");
+    }
+
+    /// The walls' verdict says whether they attract and, where they do, by how much against the
+    /// coarsest particle's weight: the sphere-plane adhesion in contact over that weight.
+    #[test]
+    fn the_walls_verdict_says_whether_they_attract_and_how_hard() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/paper.toml"));
+        let line = |overrides: &[String]| {
+            let model = Model::new(&Scene::load_with(path, overrides).unwrap()).unwrap();
+            let coarsest = regime(&model, 0, 7.5e-6);
+            (walls(&model, &coarsest), model, coarsest)
+        };
+        assert!(line(&[]).0.starts_with("walls: do not attract"));
+        let (text, model, coarsest) = line(&["walls.material=\"quartz\"".to_string()]);
+        let pull = model.wall_adhesion(0, 7.5e-6).unwrap().in_contact();
+        assert!(text.contains(&format!("{:.2e} times its weight", pull / coarsest.weight_n)), "{text}");
+        assert!(text.starts_with("walls: of quartz, attract") && pull > 2.0 * coarsest.adhesion_n, "{text}");
     }
 }
