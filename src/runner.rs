@@ -1,7 +1,7 @@
 //! The run loop: steps the simulation, hands frames to observers at their cadences, runs the
 //! watchdogs and the settling test, and always ends with a final frame and an end event.
 
-use crate::analysis::packing::profile;
+use crate::analysis::packing::{Footprint, profile};
 use crate::analysis::report::default_range;
 use crate::analysis::structure::analyse;
 use crate::engine::Simulation;
@@ -85,7 +85,7 @@ pub fn frame_stats(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
-    box_size: [f64; 3],
+    footprint: Footprint,
     levels: usize,
 ) -> FrameStats {
     let s = analyse(frame, particles);
@@ -95,11 +95,7 @@ pub fn frame_stats(
         max_speed: frame.max_speed(),
         contacts: s.contacts,
         mean_coordination: s.mean_coordination,
-        levels: if z1 > z0 {
-            profile(frame, particles, materials, box_size[0] * box_size[1], z0, z1, levels)
-        } else {
-            Vec::new()
-        },
+        levels: if z1 > z0 { profile(frame, particles, materials, footprint, z0, z1, levels) } else { Vec::new() },
     }
 }
 
@@ -117,6 +113,7 @@ pub fn run(
     let particles = sim.particles();
     let materials = scene.materials.len();
     let levels = scene.spec.output.levels;
+    let footprint = Footprint::of_box(scene.box_size, scene.spec.domain.periodic_sides);
     let started = Instant::now();
     let first_step = sim.step;
     let recording_seconds = std::cell::Cell::new(0.0);
@@ -126,7 +123,7 @@ pub fn run(
      -> anyhow::Result<Arc<Frame>> {
         let t0 = Instant::now();
         let frame = Arc::new(sim.frame());
-        let stats = frame_stats(&frame, &particles, materials, scene.box_size, levels);
+        let stats = frame_stats(&frame, &particles, materials, footprint, levels);
         if !archive.is_empty() {
             archive.iter_mut().try_for_each(|o| o.frame(&frame, &stats))?;
             // A rebuild at every archived frame makes each frame an exact restart point.

@@ -1,6 +1,7 @@
 //! Packing density per height level, computed exactly: the volume of each sphere inside each
 //! slab (integrated spherical caps), minus, for every overlapping pair, the part of their
-//! lens inside the slab, so that overlapping volume is counted once.
+//! lens inside the slab, so that overlapping volume is counted once, and minus the part of a
+//! sphere that a side wall's plane cuts off, which lies outside the box.
 //!
 //! The lens cross-section at height z is the intersection of the two spheres' discs, whose
 //! area is closed-form; its integral over the slab is done by Gauss-Legendre quadrature
@@ -24,6 +25,35 @@ pub struct Level {
     pub by_material: Vec<f64>,
 }
 
+/// The box's cross-section, over which the levels' volumes are taken.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// [m^2]
+    pub area: f64,
+    /// The box's x and y sizes [m] where its sides are walls: a sphere's part beyond one lies
+    /// outside the box. `None` where the sides are periodic (that part is inside the box,
+    /// across the opposite side) or no walls bound the footprint.
+    pub side_walls: Option<[f64; 2]>,
+}
+
+impl Footprint {
+    /// The footprint of a box of `size` [m], its sides walls unless periodic.
+    pub fn of_box(size: [f64; 3], periodic_sides: bool) -> Footprint {
+        Footprint { area: size[0] * size[1], side_walls: (!periodic_sides).then_some([size[0], size[1]]) }
+    }
+
+    /// The footprint of a recorded run: its box, and whether its sides were periodic from the
+    /// header's `periodic_sides` (walls where the key is absent).
+    pub fn of_run(size: [f64; 3], metadata: &std::collections::BTreeMap<String, String>) -> Footprint {
+        Footprint::of_box(size, metadata.get("periodic_sides").is_some_and(|v| v == "true"))
+    }
+
+    /// A footprint of `area` [m^2] that no wall cuts.
+    pub fn open(area: f64) -> Footprint {
+        Footprint { area, side_walls: None }
+    }
+}
+
 /// How a level's packing density counts the solid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -45,25 +75,25 @@ pub fn profile_by(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
-    area: f64,
+    footprint: Footprint,
     z_min: f64,
     z_max: f64,
     levels: usize,
 ) -> Vec<Level> {
     match measure {
-        Measure::Exact => profile(frame, particles, materials, area, z_min, z_max, levels),
-        Measure::Centre => centre_profile(frame, particles, materials, area, z_min, z_max, levels),
+        Measure::Exact => profile(frame, particles, materials, footprint, z_min, z_max, levels),
+        Measure::Centre => centre_profile(frame, particles, materials, footprint, z_min, z_max, levels),
     }
 }
 
-/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], footprint
-/// `area` [m^2], each sphere's whole volume 4/3 pi R^3 counted in the slab of its centre
-/// ([`Measure::Centre`]).
+/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m] over
+/// `footprint`, each sphere's whole volume 4/3 pi R^3 counted in the slab of its centre
+/// ([`Measure::Centre`]), walls or not.
 pub fn centre_profile(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
-    area: f64,
+    footprint: Footprint,
     z_min: f64,
     z_max: f64,
     levels: usize,
@@ -78,7 +108,7 @@ pub fn centre_profile(
             lev.by_material[particles.material[i] as usize] += 4.0 / 3.0 * PI * particles.radius[i].powi(3);
         }
     }
-    normalise(&mut out, area * dz);
+    normalise(&mut out, footprint.area * dz);
     out
 }
 
@@ -261,13 +291,18 @@ fn intersection_band(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f
     IntersectionCircle::of(p1, r1, p2, r2, d).map_or((0.0, 0.0), |c| (c.centre_z - c.reach, c.centre_z + c.reach))
 }
 
-/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m], for a box
-/// footprint `area` [m^2]. Overlapping pairs are taken from the frame's contacts.
+/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m] over
+/// `footprint`. Overlapping pairs are taken from the frame's contacts. Where a sphere reaches
+/// beyond a side wall, its cap beyond the wall's plane is left out. Two parts of the union
+/// beyond the walls are not: the region of a sphere beyond two walls at once, which exists only
+/// where it reaches more than 0.29 R into both (walls that attract hold a particle 0.25 R
+/// deep), is left out twice; and the part of a lens beyond a wall, where two spheres overlap
+/// each other at the wall, is left out with each sphere's cap and not added back.
 pub fn profile(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
-    area: f64,
+    footprint: Footprint,
     z_min: f64,
     z_max: f64,
     levels: usize,
@@ -290,12 +325,51 @@ pub fn profile(
         for lev in out.iter_mut().take(last as usize + 1).skip(first) {
             lev.by_material[m] += sphere_in_slab(p[2], r, lev.z_min_m, lev.z_max_m);
         }
+        let Some([lx, ly]) = footprint.side_walls else { continue };
+        for a in [p[0], lx - p[0], p[1], ly - p[1]].into_iter().filter(|&a| a < r) {
+            for lev in out.iter_mut().take(last as usize + 1).skip(first) {
+                lev.by_material[m] -= wall_cap_in_slab(p[2], r, a, lev.z_min_m, lev.z_max_m);
+            }
+        }
     }
     for c in frame.contacts.iter().filter(|c| c.gap < 0.0) {
         subtract_lens(c, frame, particles, &mut out);
     }
-    normalise(&mut out, area * dz);
+    normalise(&mut out, footprint.area * dz);
     out
+}
+
+/// Volume of the cap that a vertical plane at distance `a` (0 <= a < r) from the centre cuts
+/// off a sphere of radius `r` centred at height `c`, lying in the slab [z0, z1] [m^3]. A
+/// horizontal plane at height z cuts the cap in a segment of the disc of radius rho(z) =
+/// sqrt(r^2 - (z - c)^2) beyond a chord at distance `a`, of area rho^2 acos(a / rho) - a
+/// sqrt(rho^2 - a^2); the cap spans c +- w, w = sqrt(r^2 - a^2). With z = c - w cos(t) that
+/// area times dz is smooth in t (sqrt(rho^2 - a^2) = w sin t, acos(a / rho) = atan(w sin t /
+/// a)), and eight Gauss points over the slab's part of t give the cap to 1e-10 of its volume
+/// for a >= 0.4 r, the caps of walls (tested); a cap wholly inside the slab takes the closed
+/// form pi h^2 (3 r - h) / 3, h = r - a.
+pub fn wall_cap_in_slab(c: f64, r: f64, a: f64, z0: f64, z1: f64) -> f64 {
+    let w = (r * r - a * a).max(0.0).sqrt();
+    let (lo, hi) = ((c - w).max(z0), (c + w).min(z1));
+    if hi <= lo {
+        return 0.0;
+    }
+    if lo == c - w && hi == c + w {
+        let h = r - a;
+        return PI * h * h * (3.0 * r - h) / 3.0;
+    }
+    let t_of = |z: f64| ((c - z) / w).clamp(-1.0, 1.0).acos();
+    let (t0, t1) = (t_of(lo), t_of(hi));
+    let (tm, th) = (0.5 * (t0 + t1), 0.5 * (t1 - t0));
+    let mut sum = 0.0;
+    for (x, wt) in GAUSS_X.iter().zip(GAUSS_W) {
+        let t = tm + th * x;
+        let (sin, cos) = t.sin_cos();
+        let rho2 = r * r - w * w * cos * cos;
+        let segment = rho2 * (w * sin).atan2(a) - a * w * sin;
+        sum += wt * th * segment * w * sin;
+    }
+    sum
 }
 
 fn subtract_lens(c: &Contact, frame: &Frame, particles: &Particles, out: &mut [Level]) {
@@ -381,7 +455,7 @@ mod tests {
         let (f, p) = simple_cubic(a, n);
         // Slabs spanning whole lattice periods, at arbitrary offsets.
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.5, 4)] {
-            for l in profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
+            for l in profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z0 + 4.0 * a, levels) {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
             }
         }
@@ -394,7 +468,7 @@ mod tests {
         let (a, n) = (1.0, 6);
         let (f, p) = simple_cubic(a, n);
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.0, 4)] {
-            for l in centre_profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z0 + 4.0 * a, levels) {
+            for l in centre_profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z0 + 4.0 * a, levels) {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
             }
         }
@@ -402,15 +476,16 @@ mod tests {
         // its 4/3 pi in [1, 2], none in [0, 1] or [2, 3], where the exact measure puts its caps.
         let (one, q) = lattice(vec![[0.0, 0.0, 1.5]], 1.0);
         let centre: Vec<f64> =
-            centre_profile(&one, &q, 1, 1.0, 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+            centre_profile(&one, &q, 1, Footprint::open(1.0), 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
         assert_eq!(centre, vec![0.0, 4.0 / 3.0 * PI, 0.0]);
-        let exact: Vec<f64> = profile(&one, &q, 1, 1.0, 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+        let exact: Vec<f64> =
+            profile(&one, &q, 1, Footprint::open(1.0), 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
         let cap = PI * 0.5f64.powi(2) * (3.0 - 0.5) / 3.0;
         assert_relative_eq!(exact[0], cap, max_relative = 1e-12);
         assert_relative_eq!(exact[0] + exact[1] + exact[2], 4.0 / 3.0 * PI, max_relative = 1e-12);
         // Two overlapping spheres count twice by centre, once exactly.
         let (two, w) = lattice(vec![[0.0, 0.0, 1.5], [0.0, 0.0, 1.9]], 1.0);
-        let both = centre_profile(&two, &w, 1, 1.0, 0.0, 3.0, 3);
+        let both = centre_profile(&two, &w, 1, Footprint::open(1.0), 0.0, 3.0, 3);
         assert_relative_eq!(both[1].packing_density, 8.0 / 3.0 * PI, max_relative = 1e-12);
         assert_eq!(both[1].particles, 2);
     }
@@ -434,7 +509,7 @@ mod tests {
         // Whole spheres are counted over a footprint of n x n cells, as with periodic sides;
         // the slabs span whole lattice periods at arbitrary heights.
         for (z0, z1) in [(0.13, 2.13), (1.0, 3.0), (0.71, 1.71)] {
-            let l = &profile(&f, &p, 1, (n as f64 * a).powi(2), z0, z1, 1)[0];
+            let l = &profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z1, 1)[0];
             assert_relative_eq!(l.packing_density, PI / (3.0 * 2f64.sqrt()), max_relative = 1e-12);
         }
     }
@@ -492,16 +567,77 @@ mod tests {
         let (mut f, p) = lattice(vec![[0.0, 0.0, 0.0], [0.0, 0.0, d]], 1.0);
         f.contacts = vec![Contact { a: 0, b: 1, gap: d - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + d) * (2.0 - d).powi(2) / 12.0;
-        let total: f64 =
-            profile(&f, &p, 1, 1.0, -1.0, 1.0 + d, 5).iter().map(|l| l.packing_density * (2.0 + d) / 5.0).sum();
+        let total: f64 = profile(&f, &p, 1, Footprint::open(1.0), -1.0, 1.0 + d, 5)
+            .iter()
+            .map(|l| l.packing_density * (2.0 + d) / 5.0)
+            .sum();
         assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-9);
         // A tilted pair: the lens volume does not depend on orientation.
         let (mut g, q) = lattice(vec![[0.0, 0.0, 0.0], [0.9, 0.6, 0.87]], 1.0);
         let dist = (0.81f64 + 0.36 + 0.87 * 0.87).sqrt();
         g.contacts = vec![Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
-        let total: f64 = profile(&g, &q, 1, 1.0, -1.0, 1.87, 3).iter().map(|l| l.packing_density * 2.87 / 3.0).sum();
+        let total: f64 = profile(&g, &q, 1, Footprint::open(1.0), -1.0, 1.87, 3)
+            .iter()
+            .map(|l| l.packing_density * 2.87 / 3.0)
+            .sum();
         assert_relative_eq!(total, 8.0 / 3.0 * PI - lens, max_relative = 1e-7);
+    }
+
+    /// A side wall's cap: its parts in slabs add up to the closed form, and each part matches a
+    /// midpoint sum of the segment areas over 200,000 heights.
+    #[test]
+    fn a_wall_cap_in_slabs_matches_its_closed_form_and_a_fine_sum() {
+        let (c, r) = (1.3, 1.0);
+        for a in [0.0, 0.4, 0.75, 0.99] {
+            let h = r - a;
+            let whole = PI * h * h * (3.0 * r - h) / 3.0;
+            let cuts = [0.0, 0.7, 1.25, 1.9, 2.6];
+            let parts: f64 = cuts.windows(2).map(|w| wall_cap_in_slab(c, r, a, w[0], w[1])).sum();
+            assert!((parts - whole).abs() <= 1e-9 * whole, "a = {a}: {parts} against {whole}");
+            for w in cuts.windows(2) {
+                let n = 200_000;
+                let dz = (w[1] - w[0]) / n as f64;
+                let fine: f64 = (0..n)
+                    .map(|k| {
+                        let z = w[0] + (k as f64 + 0.5) * dz;
+                        let rho2 = r * r - (z - c) * (z - c);
+                        if rho2 <= a * a {
+                            return 0.0;
+                        }
+                        let rho = rho2.sqrt();
+                        (rho2 * (a / rho).acos() - a * (rho2 - a * a).sqrt()) * dz
+                    })
+                    .sum();
+                let got = wall_cap_in_slab(c, r, a, w[0], w[1]);
+                assert!((got - fine).abs() <= 1e-6 * whole, "a = {a}, slab {w:?}: {got} against {fine}");
+            }
+        }
+    }
+
+    /// A sphere reaching a quarter radius into the side wall at x = 0 and into the corner's other
+    /// wall not at all: with side walls its cap beyond x = 0 is not counted; periodic sides
+    /// count the whole sphere; the centre-binned measure counts the whole sphere either way.
+    #[test]
+    fn the_part_of_a_sphere_beyond_a_side_wall_is_not_counted() {
+        let (r, a) = (1.0, 0.75);
+        let (frame, particles) = lattice(vec![[a, 5.0, 1.5]], r);
+        let size = [10.0, 10.0, 3.0];
+        let volume = |footprint| {
+            profile(&frame, &particles, 1, footprint, 0.0, 3.0, 3)
+                .iter()
+                .map(|l| l.packing_density * 100.0)
+                .sum::<f64>()
+        };
+        let cap = PI * 0.25 * 0.25 * (3.0 - 0.25) / 3.0;
+        let sphere = 4.0 / 3.0 * PI;
+        assert!((volume(Footprint::of_box(size, false)) - (sphere - cap)).abs() < 1e-9 * cap);
+        assert!((volume(Footprint::of_box(size, true)) - sphere).abs() < 1e-12);
+        let centre: f64 = centre_profile(&frame, &particles, 1, Footprint::of_box(size, false), 0.0, 3.0, 3)
+            .iter()
+            .map(|l| l.packing_density * 100.0)
+            .sum();
+        assert!((centre - sphere).abs() < 1e-12);
     }
 
     #[test]
@@ -515,7 +651,10 @@ mod tests {
         direct.contacts = vec![contact];
         let (mut across, _) = lattice(vec![pa, pb], 1.0);
         across.contacts = vec![contact];
-        let (want, got) = (profile(&direct, &p, 1, 100.0, 0.5, 4.0, 7), profile(&across, &p, 1, 100.0, 0.5, 4.0, 7));
+        let (want, got) = (
+            profile(&direct, &p, 1, Footprint::open(100.0), 0.5, 4.0, 7),
+            profile(&across, &p, 1, Footprint::open(100.0), 0.5, 4.0, 7),
+        );
         for (w, g) in want.iter().zip(&got) {
             assert_relative_eq!(g.packing_density, w.packing_density, max_relative = 1e-12);
         }

@@ -1,7 +1,7 @@
 //! The analysis of one frame as one object: what `cemdem run` prints at its end and what
 //! `cemdem replay` prints for a recorded frame, from the same code.
 
-use super::packing::{Level, Measure, profile_by};
+use super::packing::{Footprint, Level, Measure, profile_by};
 use super::structure::{Structure, analyse};
 use super::wall_support::{WallSupport, wall_support};
 use crate::frame::{Frame, Particles};
@@ -50,25 +50,24 @@ pub fn report(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
-    box_size: [f64; 3],
+    footprint: Footprint,
     opts: &Options,
     model: Option<&Model>,
 ) -> Report {
     let (lo, hi) = default_range(frame, particles);
     let (z0, z1) = (opts.z_min.unwrap_or(lo), opts.z_max.unwrap_or(hi));
-    let area = box_size[0] * box_size[1];
     let structure = analyse(frame, particles);
     Report {
         frame: index,
         step: frame.step,
         sim_time_s: frame.time,
         particles: particles.len(),
-        area_m2: area,
+        area_m2: footprint.area,
         kinetic_energy_j: frame.kinetic_energy(particles),
         rotational_kinetic_energy_j: frame.rotational_kinetic_energy(particles),
         max_speed_m_per_s: frame.max_speed(),
         levels: if z1 > z0 {
-            profile_by(opts.measure, frame, particles, materials, area, z0, z1, opts.levels)
+            profile_by(opts.measure, frame, particles, materials, footprint, z0, z1, opts.levels)
         } else {
             Vec::new()
         },

@@ -2,7 +2,7 @@
 
 use super::recorded_scene::recorded_scene;
 use anyhow::{Context, Result, bail};
-use cemdem::analysis::packing::Measure;
+use cemdem::analysis::packing::{Footprint, Measure};
 use cemdem::analysis::plot::{self, SeriesRow};
 use cemdem::analysis::report::{Options, Report, levels_table, report};
 use cemdem::frame::Frame;
@@ -152,7 +152,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
         }
         // Only a bed with friction at its walls needs the scene's model (the walls' stiffness).
         let model = if frame.wall_histories.is_empty() { None } else { recorded_model(&rec, path) };
-        let r = report(index, &frame, &rec.particles, rec.material_names.len(), rec.box_size, &opts, model.as_ref());
+        let footprint = Footprint::of_run(rec.box_size, &rec.metadata);
+        let r = report(index, &frame, &rec.particles, rec.material_names.len(), footprint, &opts, model.as_ref());
         reports.push((path.clone(), r));
     }
     if let Some(path) = &args.plot {
@@ -254,7 +255,10 @@ fn label(path: &std::path::Path) -> String {
 fn analyse_batch(batch: &mut Vec<(u64, Frame)>, rec: &Recording, opts: &Options, out: &mut Vec<Report>) {
     let reports: Vec<Report> = batch
         .par_iter()
-        .map(|(i, f)| report(*i, f, &rec.particles, rec.material_names.len(), rec.box_size, opts, None))
+        .map(|(i, f)| {
+            let footprint = Footprint::of_run(rec.box_size, &rec.metadata);
+            report(*i, f, &rec.particles, rec.material_names.len(), footprint, opts, None)
+        })
         .collect();
     out.extend(reports);
     batch.clear();

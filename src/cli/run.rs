@@ -3,6 +3,7 @@
 
 use super::recorded_scene::{TemporaryDir, recorded_scene};
 use anyhow::{Context, Result, bail};
+use cemdem::analysis::packing::Footprint;
 use cemdem::analysis::report::{Options, levels_table, report};
 use cemdem::engine::Simulation;
 use cemdem::model::Model;
@@ -167,7 +168,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         &outcome.final_frame,
         &particles,
         scene.materials.len(),
-        scene.box_size,
+        Footprint::of_box(scene.box_size, scene.spec.domain.periodic_sides),
         &Options { levels: scene.spec.output.levels, z_min: None, z_max: None, measure: Default::default() },
         Some(&sim.model),
     );

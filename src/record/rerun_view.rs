@@ -7,6 +7,7 @@
 //! entity path or series name.
 
 use super::FrameStats;
+use crate::analysis::packing::Footprint;
 use crate::frame::{Frame, Particles};
 use anyhow::{Context, Result};
 use rerun::RecordingStream;
@@ -113,7 +114,8 @@ impl ViewedRun {
 
     /// The statistics of `frame`, as the runner computes them for an archived frame.
     pub fn stats(&self, frame: &Frame) -> FrameStats {
-        crate::runner::frame_stats(frame, &self.particles, self.material_names.len(), self.box_size, self.levels)
+        let footprint = Footprint::of_run(self.box_size, &self.metadata);
+        crate::runner::frame_stats(frame, &self.particles, self.material_names.len(), footprint, self.levels)
     }
 
     /// The scale's top: the scene's, else the first frame's strongest adhesion (a recording
