@@ -50,16 +50,29 @@ impl VanDerWaals {
 
 impl GapLaw for VanDerWaals {
     fn energy(&self, gap: f64) -> f64 {
-        let h = gap + VDW_DISTANCE_OFFSET;
-        -self.hamaker * retardation(h) * self.geometric(h).0
+        retarded_energy(self.hamaker, gap, |h| self.geometric(h))
     }
 
     fn force(&self, gap: f64) -> f64 {
-        let h = gap + VDW_DISTANCE_OFFSET;
-        let (value, derivative) = self.geometric(h);
-        let (f_r, df_r) = retardation_with_derivative(h);
-        self.hamaker * (f_r * derivative + value * df_r)
+        retarded_force(self.hamaker, gap, |h| self.geometric(h))
     }
+}
+
+/// U(d) = -A f_R(h_v) H(h_v) (Eq 2) at h_v = d + 0.1 nm (Eq 10), for the geometric term
+/// `geometric(h)` = (H, dH/dh) of Eq 5 or its sphere-plane limit [J].
+#[inline(always)]
+fn retarded_energy(hamaker: f64, gap: f64, geometric: impl Fn(f64) -> (f64, f64)) -> f64 {
+    let h = gap + VDW_DISTANCE_OFFSET;
+    -hamaker * retardation(h) * geometric(h).0
+}
+
+/// The force -dU/dd = A (f_R dH/dh + H df_R/dh) of [`retarded_energy`] [N].
+#[inline(always)]
+fn retarded_force(hamaker: f64, gap: f64, geometric: impl Fn(f64) -> (f64, f64)) -> f64 {
+    let h = gap + VDW_DISTANCE_OFFSET;
+    let (value, derivative) = geometric(h);
+    let (f_r, df_r) = retardation_with_derivative(h);
+    hamaker * (f_r * derivative + value * df_r)
 }
 
 /// Van der Waals interaction of a sphere of contact radius `r` [m] with a flat wall (a
@@ -92,15 +105,11 @@ impl SpherePlane {
 
 impl GapLaw for SpherePlane {
     fn energy(&self, gap: f64) -> f64 {
-        let h = gap + VDW_DISTANCE_OFFSET;
-        -self.hamaker * retardation(h) * self.geometric(h).0
+        retarded_energy(self.hamaker, gap, |h| self.geometric(h))
     }
 
     fn force(&self, gap: f64) -> f64 {
-        let h = gap + VDW_DISTANCE_OFFSET;
-        let (value, derivative) = self.geometric(h);
-        let (f_r, df_r) = retardation_with_derivative(h);
-        self.hamaker * (f_r * derivative + value * df_r)
+        retarded_force(self.hamaker, gap, |h| self.geometric(h))
     }
 }
 
