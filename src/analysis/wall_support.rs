@@ -27,6 +27,10 @@ pub struct WallSupport {
     pub side_walls_n: f64,
     /// The side-wall contacts with a history.
     pub side_contacts: usize,
+    /// Whether the walls attract the particles (`walls.material`): the floor's adhesion then
+    /// pulls the bed down, the walls' friction can push it up by more than its weight, and the
+    /// share is no longer of the weight alone.
+    pub walls_attract: bool,
 }
 
 impl WallSupport {
@@ -37,8 +41,10 @@ impl WallSupport {
 
     /// One line for the text reports.
     pub fn line(&self, indent: &str) -> String {
+        let note =
+            if self.walls_attract { "; the walls attract, and the floor's adhesion pulls against it" } else { "" };
         format!(
-            "{indent}side walls hold {:.1} % of the weight by friction ({:.4e} of {:.4e} N, {} contacts)",
+            "{indent}side walls hold {:.1} % of the weight by friction ({:.4e} of {:.4e} N, {} contacts{note})",
             100.0 * self.share(),
             self.side_walls_n,
             self.weight_n,
@@ -61,5 +67,6 @@ pub fn wall_support(frame: &Frame, particles: &Particles, model: &Model) -> Opti
         side_walls_n -= law.tangential_stiffness_ratio * kn * w.history.tangential.z;
         side_contacts += 1;
     }
-    Some(WallSupport { weight_n, side_walls_n, side_contacts })
+    let walls_attract = model.wall_material.is_some() && model.terms.any();
+    Some(WallSupport { weight_n, side_walls_n, side_contacts, walls_attract })
 }
