@@ -243,6 +243,16 @@ pub struct Model {
     pub rotational_relaxation: Option<(f64, String)>,
 }
 
+/// The cutoff gap [m] that `rule` gives a pair or a particle and a wall, the lighter body's
+/// weight `weight` [N], their bare surface forces `forces` (evaluated only where the rule
+/// needs them).
+fn rule_cutoff<V: GapLaw + Copy>(rule: CutoffRule, weight: f64, forces: impl FnOnce() -> SurfaceForces<V>) -> f64 {
+    match rule {
+        CutoffRule::Gap(g) => g,
+        CutoffRule::WeightFraction(f) => cutoff_gap(&forces(), f * weight, MAX_CUTOFF),
+    }
+}
+
 /// The oscillators equivalent to a contact's tangential modes, where its coefficients switch
 /// them on: (name, spring-dashpot, mass or moment of inertia [kg or kg m^2]). The sliding mode
 /// moves the contact point against 2/7 of the effective mass (centres and spins together,
@@ -346,17 +356,9 @@ impl Model {
                 if terms.any() {
                     for &ri in &samples(mi) {
                         for &rj in &samples(mj) {
-                            cutoff = cutoff.max(match scene.cutoff {
-                                CutoffRule::Gap(g) => g,
-                                CutoffRule::WeightFraction(f) => {
-                                    let weight = g_ref * model.mass(mi, ri).min(model.mass(mj, rj));
-                                    cutoff_gap(
-                                        &model.pair(mi, mj).surface_forces(ri, rj, terms),
-                                        f * weight,
-                                        MAX_CUTOFF,
-                                    )
-                                }
-                            });
+                            let weight = g_ref * model.mass(mi, ri).min(model.mass(mj, rj));
+                            let forces = || model.pair(mi, mj).surface_forces(ri, rj, terms);
+                            cutoff = cutoff.max(rule_cutoff(scene.cutoff, weight, forces));
                         }
                     }
                 }
@@ -366,13 +368,8 @@ impl Model {
             if let Some(w) = model.wall_material.filter(|_| terms.any()) {
                 let mut cutoff: f64 = 0.0;
                 for &r in &samples(mi) {
-                    cutoff = cutoff.max(match scene.cutoff {
-                        CutoffRule::Gap(g) => g,
-                        CutoffRule::WeightFraction(f) => {
-                            let weight = g_ref * model.mass(mi, r);
-                            cutoff_gap(&model.pair(mi, w).plane_forces(r, terms), f * weight, MAX_CUTOFF)
-                        }
-                    });
+                    let forces = || model.pair(mi, w).plane_forces(r, terms);
+                    cutoff = cutoff.max(rule_cutoff(scene.cutoff, g_ref * model.mass(mi, r), forces));
                 }
                 model.wall_cutoffs[mi] = cutoff;
             }

@@ -55,6 +55,9 @@ struct Fixed<'s> {
     wall_adhesion: &'s [Adhesion<SpherePlane>],
 }
 
+/// The arrays a pass writes, over its particles: velocities, kinematics, forces.
+type Written<'a> = (&'a mut [DVec3], &'a mut [Kinematics], &'a mut [DVec4]);
+
 impl<'s> Fixed<'s> {
     /// The arrays the pass writes (velocities, kinematics, forces), and the rest.
     fn split(state: &'s mut State) -> (&'s mut [DVec3], &'s mut [Kinematics], &'s mut [DVec4], Fixed<'s>) {
@@ -83,7 +86,7 @@ impl KickDrift<'_> {
             .zip(kinematics.par_chunks_mut(CHUNK))
             .zip(force.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, ((v, kin), f))| self.pass_of(v, kin, f, &fixed, c * CHUNK))
+            .map(|(c, ((v, kin), f))| self.pass_of((v, kin, f), &fixed, c * CHUNK))
             .reduce(|| (0.0, 0.0), two_largest)
     }
 
@@ -91,36 +94,22 @@ impl KickDrift<'_> {
     pub fn range(&self, state: &mut State, particles: Range<usize>) -> (f64, f64) {
         let (velocity, kinematics, force, fixed) = Fixed::split(state);
         let p = particles;
-        self.pass_of(&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()], &fixed, p.start)
+        self.pass_of((&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()]), &fixed, p.start)
     }
 
     /// [`KickDrift::pass`] with the walls' attraction where they attract: the loop of a scene
     /// whose walls do not holds no test of it.
-    fn pass_of(
-        &self,
-        v: &mut [DVec3],
-        kin: &mut [Kinematics],
-        f: &mut [DVec4],
-        fixed: &Fixed,
-        start: usize,
-    ) -> (f64, f64) {
+    fn pass_of(&self, written: Written, fixed: &Fixed, start: usize) -> (f64, f64) {
         if fixed.wall_adhesion.is_empty() {
-            self.pass::<false>(v, kin, f, fixed, start)
+            self.pass::<false>(written, fixed, start)
         } else {
-            self.pass::<true>(v, kin, f, fixed, start)
+            self.pass::<true>(written, fixed, start)
         }
     }
 
     /// The pass over the particles from `start` whose velocities, kinematics and forces are
     /// `v`, `kin` and `f`.
-    fn pass<const ATTRACTING_WALLS: bool>(
-        &self,
-        v: &mut [DVec3],
-        kin: &mut [Kinematics],
-        f: &mut [DVec4],
-        fixed: &Fixed,
-        start: usize,
-    ) -> (f64, f64) {
+    fn pass<const ATTRACTING_WALLS: bool>(&self, (v, kin, f): Written, fixed: &Fixed, start: usize) -> (f64, f64) {
         let (domain, dt, prediction) = (self.domain, self.dt, self.prediction);
         let range = start..start + v.len();
         let (kin, f) = (&mut kin[..v.len()], &mut f[..v.len()]);
