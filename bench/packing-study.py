@@ -546,13 +546,19 @@ def summarise(rows):
         summary[name] = ratio
         pm = lambda ms: f"{ms[0]:.3f} +- {ms[1]:.3f}" if not math.isnan(ms[1]) else f"{ms[0]:.3f}"
         avg = lambda c, f="{:.3f}": f.format(sum(col(c)) / len(rs))
+
+        def timed(c):
+            # A piece killed with its machine has no wall time: the mean of the runs that have one.
+            known = [v for v in col(c) if not math.isnan(v)]
+            mean = f"{sum(known) / len(known):.0f}" if known else "unknown"
+            return mean if len(known) == len(rs) else f"{mean} ({len(known)} of {len(rs)} timed)"
+
         r0 = rs[0]
         lines.append(f"| {name} | {r0['mu_s']} | {r0['mu_r']} | {r0['fill']} | {r0['sizes']} | {len(rs)} | {pm(ratio)}"
                      f" | {pm(ratio_c)} | {pm(ratio_in)} | {pm(by_region[0])} | {pm(by_region[1])} | {avg('phi_adh')} | {avg('phi_no')} | {avg('z_adh', '{:.2f}')} | {avg('zstar_adh', '{:.2f}')}"
                      f" | {avg('z_no', '{:.2f}')} | {avg('zstar_no', '{:.2f}')} | {avg('bed_um_adh', '{:.0f}')} | {avg('bed_um_no', '{:.0f}')}"
                      f" | {avg('sliding_adh')} | {avg('sliding_no')} | {avg('walls_adh', '{:.2f}')} | {avg('walls_no', '{:.2f}')}"
-                     f" | {avg('wall_s_adh', '{:.0f}')}"
-                     f" | {avg('wall_s_no', '{:.0f}')} | {avg('end_s_adh', '{:.1f}')} | {avg('end_s_no', '{:.1f}')} |")
+                     f" | {timed('wall_s_adh')} | {timed('wall_s_no')} | {avg('end_s_adh', '{:.1f}')} | {avg('end_s_no', '{:.1f}')} |")
     short = [n for n, (_, se) in summary.items() if not se <= 0.02]
     if short:
         lines += ["", "Standard error above the goal of 0.02 (or one seed only): " + ", ".join(short) + "."]
