@@ -600,26 +600,34 @@ def plot(summary):
         if panel == 0:
             svg.append(f'<text x="12" y="{height / 2}" transform="rotate(-90 12 {height / 2})" text-anchor="middle">'
                        'packing with / without adhesion</text>')
-        for mur, colour in colours.items():
+        for k, (mur, colour) in enumerate(colours.items()):
+            # Each mu_r a few pixels to the side, so that points at the same mu_s stay apart.
+            dodge = 5 * (k - 1)
             pts = []
             for name, (mus, r_mur, f, sizes) in all_points.items():
                 if r_mur == mur and f == fill and sizes == "paper" and name in summary:
                     m, se = summary[name]
-                    pts.append((x_of(mus, x0), y_of(m), se))
+                    pts.append((x_of(mus, x0) + dodge, y_of(m), se))
             pts.sort()
             if len(pts) > 1:
                 svg.append(f'<polyline fill="none" stroke="{colour}" points="' + " ".join(f"{x:.1f},{y:.1f}" for x, y, _ in pts) + '"/>')
             for x, y, se in pts:
-                svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3" fill="{colour}"/>')
                 if not math.isnan(se):
+                    # The standard error over seeds, capped; a point without one has one seed.
                     dy = se / 0.8 * (height - pad - 20)
-                    svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
+                    for y1, y2 in ((y - dy, y + dy), (y - dy, y - dy), (y + dy, y + dy)):
+                        x1, x2 = (x, x) if y1 != y2 else (x - 3, x + 3)
+                        svg.append(f'<line x1="{x1:.1f}" x2="{x2:.1f}" y1="{y1:.1f}" y2="{y2:.1f}" stroke="{colour}"/>')
+                    svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="{colour}"/>')
+                else:
+                    svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="white" stroke="{colour}"/>')
         if panel == 0:
             for k, (mur, colour) in enumerate(colours.items()):
                 svg.append(f'<text x="{x0 + width - 20}" y="{36 + 14 * k}" text-anchor="end" fill="{colour}">mu_r = {mur:g}</text>')
         svg.append(f'<line x1="{x0 + pad}" x2="{x0 + width - 15}" y1="{y_of(0.5)}" y2="{y_of(0.5)}" stroke="black" stroke-dasharray="4 3"/>')
         if panel == 0:
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 13}">the paper: about 1/2</text>')
+            svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 27}" font-size="10">bars: SE over seeds; open: one seed</text>')
     svg.append("</svg>")
     with open(PLOT, "w") as f:
         f.write("\n".join(svg) + "\n")
