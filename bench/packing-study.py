@@ -615,9 +615,9 @@ def plot(summary):
                 if not math.isnan(se):
                     # The standard error over seeds, capped; a point without one has one seed.
                     dy = se / 0.8 * (height - pad - 20)
-                    for y1, y2 in ((y - dy, y + dy), (y - dy, y - dy), (y + dy, y + dy)):
-                        x1, x2 = (x, x) if y1 != y2 else (x - 3, x + 3)
-                        svg.append(f'<line x1="{x1:.1f}" x2="{x2:.1f}" y1="{y1:.1f}" y2="{y2:.1f}" stroke="{colour}"/>')
+                    svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
+                    for cap in (y - dy, y + dy):
+                        svg.append(f'<line x1="{x - 3:.1f}" x2="{x + 3:.1f}" y1="{cap:.1f}" y2="{cap:.1f}" stroke="{colour}"/>')
                     svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="{colour}"/>')
                 else:
                     svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="white" stroke="{colour}"/>')

@@ -36,10 +36,14 @@ adhesive=(configs/paper.toml --set time.stokes_time_floor_s=2.04e-5 --set time.d
           --set time.damping_velocity=half_step "${common[@]}")
 plain=(configs/paper-no-adhesion.toml --set time.stokes_time_floor_s=6.53e-4 --set time.dt_s=1.53e-6 "${common[@]}")
 
-last_piece() { # base -> the run's last piece, or nothing
-  local k=0 path=$1.mcap last=
-  while [ -e "$path" ]; do last=$path; k=$((k + 1)); path=$1.$k.mcap; done
-  echo "$last"
+piece() { # base k -> the run's k-th piece: base.mcap, base.1.mcap, ...
+  if [ "$2" -eq 0 ]; then echo "$1.mcap"; else echo "$1.$2.mcap"; fi
+}
+
+pieces() { # base -> how many pieces the run has
+  local k=0
+  while [ -e "$(piece "$1" "$k")" ]; do k=$((k + 1)); done
+  echo "$k"
 }
 
 ended() { # recording -> finished, aborted or no (killed: "no end event")
@@ -53,18 +57,20 @@ frames() { # recording -> its number of complete frames (0 if it cannot be read)
 run() { # kind scene-and-sets...
   local kind=$1 base=$work/$1; shift
   while true; do
-    local last next start
-    last=$(last_piece "$base")
+    local n last next start cmd
+    n=$(pieces "$base")
     # A piece killed before its first frame holds nothing to continue from.
-    while [ -n "$last" ] && [ "$(frames "$last")" -eq 0 ]; do rm -f "$last" "$last.txt" "$last.seconds"; last=$(last_piece "$base"); done
-    if [ -n "$last" ] && [ "$(ended "$last")" = finished ]; then echo "$last"; return; fi
-    if [ -z "$last" ]; then
-      next=$base.mcap
+    while [ "$n" -gt 0 ] && [ "$(frames "$(piece "$base" $((n - 1)))")" -eq 0 ]; do
+      last=$(piece "$base" $((n - 1)))
+      rm -f "$last" "$last.txt" "$last.seconds"
+      n=$((n - 1))
+    done
+    next=$(piece "$base" "$n")
+    if [ "$n" -eq 0 ]; then
       cmd=("$@" "${extra[@]}")
     else
-      local k=1
-      while [ -e "$base.$k.mcap" ]; do k=$((k + 1)); done
-      next=$base.$k.mcap
+      last=$(piece "$base" $((n - 1)))
+      if [ "$(ended "$last")" = finished ]; then echo "$last"; return; fi
       cmd=(--resume "$last")
     fi
     echo "$kind: $next" >&2
