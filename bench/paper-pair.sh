@@ -12,8 +12,9 @@
 # have reached 4 s, their last frames go to recordings/paper/NAME/ as paper-NAME.mcap and
 # paper-NAME-no-adhesion.mcap (committed, beside the frictionless pair of recordings/paper/),
 # with packing.json drawn from them and packing.png from them and the frictionless pair. Each
-# run's wall time, piece by piece, is in <piece>.seconds. Low priority (nice 19), one thread
-# each, the run without adhesion first.
+# run's wall time, piece by piece, is in <piece>.seconds. Low priority (nice 19), the run
+# without adhesion first, each on THREADS threads (default 1; the recordings are the same bits
+# whatever the count, so a run may change it between pieces).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 name=${1:?usage: bash bench/paper-pair.sh NAME [KEY=VALUE ...]}
@@ -25,6 +26,8 @@ for kv in "$@"; do
   extra+=(--set "$kv")
 done
 cemdem=${CEMDEM:-./target/release/cemdem}
+threads=${THREADS:-1}
+[[ "$threads" =~ ^[1-9][0-9]*$ ]] || { echo "THREADS: a positive whole number, not '$threads'" >&2; exit 2; }
 [ -x "$cemdem" ] || cargo build --release
 work=recordings/paper-runs/$name
 out=recordings/paper/$name
@@ -75,7 +78,7 @@ run() { # kind scene-and-sets...
     fi
     echo "$kind: $next" >&2
     start=$(date +%s)
-    nice -n 19 "$cemdem" run --threads 1 --quiet --out "$next" "${cmd[@]}" > "$next.txt" 2>&1 || true
+    nice -n 19 "$cemdem" run --threads "$threads" --quiet --out "$next" "${cmd[@]}" > "$next.txt" 2>&1 || true
     echo $(( $(date +%s) - start )) > "$next.seconds"
     case "$(ended "$next")" in
       finished) ;;

@@ -60,7 +60,7 @@ type Written<'a> = (&'a mut [DVec3], &'a mut [Kinematics], &'a mut [DVec4]);
 
 impl<'s> Fixed<'s> {
     /// The arrays the pass writes (velocities, kinematics, forces), and the rest.
-    fn split(state: &'s mut State) -> (&'s mut [DVec3], &'s mut [Kinematics], &'s mut [DVec4], Fixed<'s>) {
+    fn split(state: &'s mut State) -> (Written<'s>, Fixed<'s>) {
         let State {
             velocity,
             kinematics,
@@ -73,14 +73,14 @@ impl<'s> Fixed<'s> {
             wall_adhesion,
             ..
         } = state;
-        (velocity, kinematics, force, Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping, wall_adhesion })
+        ((velocity, kinematics, force), Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping, wall_adhesion })
     }
 }
 
 impl KickDrift<'_> {
     /// The pass over every particle, in chunks on the thread pool.
     pub fn all(&self, state: &mut State) -> (f64, f64) {
-        let (velocity, kinematics, force, fixed) = Fixed::split(state);
+        let ((velocity, kinematics, force), fixed) = Fixed::split(state);
         velocity
             .par_chunks_mut(CHUNK)
             .zip(kinematics.par_chunks_mut(CHUNK))
@@ -92,7 +92,7 @@ impl KickDrift<'_> {
 
     /// The pass over `particles`, on this thread.
     pub fn range(&self, state: &mut State, particles: Range<usize>) -> (f64, f64) {
-        let (velocity, kinematics, force, fixed) = Fixed::split(state);
+        let ((velocity, kinematics, force), fixed) = Fixed::split(state);
         let p = particles;
         self.pass_of((&mut velocity[p.clone()], &mut kinematics[p.clone()], &mut force[p.clone()]), &fixed, p.start)
     }
