@@ -73,7 +73,10 @@ impl<'s> Fixed<'s> {
             wall_adhesion,
             ..
         } = state;
-        ((velocity, kinematics, force), Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping, wall_adhesion })
+        (
+            (velocity, kinematics, force),
+            Fixed { inv_mass, body_force, drag, wall_stiffness, wall_damping, wall_adhesion },
+        )
     }
 }
 
