@@ -240,7 +240,7 @@ def ended(cemdem, path):
     info = subprocess.run([cemdem, "info", path], capture_output=True, text=True)
     for line in info.stdout.splitlines():
         if line.startswith("ended"):
-            # "finished: reached step N", "aborted: interrupted (SIGINT)", ...
+            # "finished: reached step N", "aborted: interrupted (SIGINT, SIGTERM or SIGHUP)", ...
             return line.split()[1].rstrip(":")
     return None
 

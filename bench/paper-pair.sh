@@ -12,12 +12,22 @@
 # have reached 4 s, their last frames go to recordings/paper/NAME/ as paper-NAME.mcap and
 # paper-NAME-no-adhesion.mcap (committed, beside the frictionless pair of recordings/paper/),
 # with packing.json drawn from them and packing.png from them and the frictionless pair. Each
-# run's wall time, piece by piece, is in <piece>.seconds. Low priority (nice 19), the run
-# without adhesion first, each on THREADS threads (default 1; the recordings are the same bits
-# whatever the count, so a run may change it between pieces).
+# run's wall time, piece by piece, is in <piece>.seconds (for a piece that was killed, the time
+# from its <piece>.start to its file's last write, filled in at the next call). Low priority
+# (nice 19), each on THREADS threads (default 1; the recordings are the same bits whatever the
+# count, so a run may change it between pieces); RUNS names the runs to advance, in order
+# (default "plain adhesive"; RUNS=adhesive and RUNS=plain run the two side by side).
+#
+#   bash bench/paper-pair.sh --checkpoint NAME
+#
+# copies each run's last frame so far to recordings/checkpoints/NAME/<run>.mcap (committed, about
+# 1 MB, with <run>.seconds, its wall time so far): a run whose working folder is gone (a new
+# machine, a fresh clone) continues from its checkpoint, bit for bit, and counts its time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-name=${1:?usage: bash bench/paper-pair.sh NAME [KEY=VALUE ...]}
+checkpointing=no
+if [ "${1:-}" = --checkpoint ]; then checkpointing=yes; shift; fi
+name=${1:?usage: bash bench/paper-pair.sh NAME [KEY=VALUE ...] or bash bench/paper-pair.sh --checkpoint NAME}
 shift
 [[ "$name" =~ ^[a-z0-9-]+$ ]] || { echo "NAME: lower-case letters, digits and '-', not '$name'" >&2; exit 2; }
 extra=()
@@ -29,8 +39,13 @@ cemdem=${CEMDEM:-./target/release/cemdem}
 threads=${THREADS:-1}
 [[ "$threads" =~ ^[1-9][0-9]*$ ]] || { echo "THREADS: a positive whole number, not '$threads'" >&2; exit 2; }
 [ -x "$cemdem" ] || cargo build --release
+runs=${RUNS:-plain adhesive}
+for kind in $runs; do
+  [[ "$kind" =~ ^(plain|adhesive)$ ]] || { echo "RUNS: plain and/or adhesive, not '$kind'" >&2; exit 2; }
+done
 work=recordings/paper-runs/$name
 out=recordings/paper/$name
+saved=recordings/checkpoints/$name
 mkdir -p "$work"
 
 # The README's options for each run (its "Reproducing the paper" commands).
@@ -57,6 +72,36 @@ frames() { # recording -> its number of complete frames (0 if it cannot be read)
   "$cemdem" info "$1" 2>/dev/null | awk '$1 == "frames" { n = $2 } END { print n + 0 }'
 }
 
+killed_seconds() { # base -> writes the .seconds of its pieces that were killed running
+  local k=0 p
+  while [ -e "$(piece "$1" "$k")" ]; do
+    p=$(piece "$1" "$k")
+    if [ ! -e "$p.seconds" ] && [ -e "$p.start" ] && ! pgrep -f -- "--out $p" > /dev/null; then
+      echo $(( $(stat -c %Y "$p") - $(cat "$p.start") )) > "$p.seconds"
+    fi
+    k=$((k + 1))
+  done
+}
+
+wall_so_far() { # base -> the run's wall time [s]: its pieces', a running one's until now
+  local k=0 p total
+  total=$( (cat "$1"*.seconds 2>/dev/null || true) | awk '{ s += $1 } END { print s + 0 }')
+  while [ -e "$(piece "$1" "$k")" ]; do
+    p=$(piece "$1" "$k")
+    if [ ! -e "$p.seconds" ] && [ -e "$p.start" ]; then total=$(( total + $(date +%s) - $(cat "$p.start") )); fi
+    k=$((k + 1))
+  done
+  echo "$total"
+}
+
+last_piece() { # base -> its last piece that holds a frame (nothing if none does)
+  local n
+  n=$(pieces "$1")
+  while [ "$n" -gt 0 ] && [ "$(frames "$(piece "$1" $((n - 1)))")" -eq 0 ]; do n=$((n - 1)); done
+  [ "$n" -gt 0 ] && piece "$1" $((n - 1))
+  return 0
+}
+
 run() { # kind scene-and-sets...
   local kind=$1 base=$work/$1; shift
   while true; do
@@ -65,11 +110,16 @@ run() { # kind scene-and-sets...
     # A piece killed before its first frame holds nothing to continue from.
     while [ "$n" -gt 0 ] && [ "$(frames "$(piece "$base" $((n - 1)))")" -eq 0 ]; do
       last=$(piece "$base" $((n - 1)))
-      rm -f "$last" "$last.txt" "$last.seconds"
+      rm -f "$last" "$last.txt" "$last.seconds" "$last.start"
       n=$((n - 1))
     done
+    killed_seconds "$base"
     next=$(piece "$base" "$n")
-    if [ "$n" -eq 0 ]; then
+    if [ "$n" -eq 0 ] && [ -e "$saved/$kind.mcap" ]; then
+      echo "$kind: continuing from $saved/$kind.mcap" >&2
+      cp "$saved/$kind.seconds" "$base.checkpoint.seconds"
+      cmd=(--resume "$saved/$kind.mcap")
+    elif [ "$n" -eq 0 ]; then
       cmd=("$@" "${extra[@]}")
     else
       last=$(piece "$base" $((n - 1)))
@@ -78,6 +128,7 @@ run() { # kind scene-and-sets...
     fi
     echo "$kind: $next" >&2
     start=$(date +%s)
+    echo "$start" > "$next.start"
     nice -n 19 "$cemdem" run --threads "$threads" --quiet --out "$next" "${cmd[@]}" > "$next.txt" 2>&1 || true
     echo $(( $(date +%s) - start )) > "$next.seconds"
     case "$(ended "$next")" in
@@ -88,20 +139,44 @@ run() { # kind scene-and-sets...
   done
 }
 
-# The short run first: it is done while the long one is still under way.
-p=$(run plain "${plain[@]}")
-a=$(run adhesive "${adhesive[@]}")
+if [ "$checkpointing" = yes ]; then
+  mkdir -p "$saved"
+  for kind in plain adhesive; do
+    killed_seconds "$work/$kind"
+    last=$(last_piece "$work/$kind")
+    [ -n "$last" ] || { echo "$kind: no frame yet in $work" >&2; continue; }
+    rm -f "$saved/$kind.mcap"
+    "$cemdem" run --resume "$last" --steps 0 --quiet --out "$saved/$kind.mcap" > /dev/null 2>&1
+    wall_so_far "$work/$kind" > "$saved/$kind.seconds"
+    echo "$kind: $saved/$kind.mcap, $(cat "$saved/$kind.seconds") s of wall time, from $last"
+  done
+  exit 0
+fi
+
+for kind in $runs; do
+  if [ "$kind" = plain ]; then run plain "${plain[@]}" > /dev/null; else run adhesive "${adhesive[@]}" > /dev/null; fi
+done
+p=$(last_piece "$work/plain")
+a=$(last_piece "$work/adhesive")
+for kind in plain adhesive; do
+  last=$(last_piece "$work/$kind")
+  if [ -z "$last" ] || [ "$(ended "$last")" != finished ]; then
+    echo "$kind has not reached 4 s: RUNS=$kind bash bench/paper-pair.sh $name continues it" >&2
+    exit 0
+  fi
+done
 mkdir -p "$out"
 final=("$out/paper-$name.mcap" "$out/paper-$name-no-adhesion.mcap")
 for pair in "$a:${final[0]}" "$p:${final[1]}"; do
   [ -e "${pair#*:}" ] || "$cemdem" run --resume "${pair%%:*}" --steps 0 --quiet --out "${pair#*:}"
 done
+rm -rf "$saved"  # the final frames stand for the checkpoints now
 "$cemdem" replay "${final[@]}" --zmin 0 --zmax 250 --json > "$out/packing.json"
 rm -f "$out/packing.png"
 "$cemdem" replay recordings/paper/paper.mcap recordings/paper/paper-no-adhesion.mcap \
   "${final[@]}" --zmin 0 --zmax 250 --plot "$out/packing.png"
 for kind in adhesive plain; do
-  total=$(cat "$work/$kind"*.seconds 2>/dev/null | awk '{ s += $1 } END { print s + 0 }')
-  echo "$kind: $total s of wall time in $(ls "$work/$kind"*.mcap | wc -l) pieces"
+  total=$(wall_so_far "$work/$kind")
+  echo "$kind: $total s of wall time, $(ls "$work/$kind"*.mcap | wc -l) pieces on this machine"
 done
 "$cemdem" replay "${final[@]}" --zmin 0 --zmax 250

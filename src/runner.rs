@@ -240,7 +240,7 @@ pub fn run(
     let (kind, message) = match &end {
         End::Finished => (EventKind::Finished, format!("reached step {}", sim.step)),
         End::Settled => (EventKind::Settled, "kinetic energy and speed stayed below the settle thresholds".to_string()),
-        End::Interrupted => (EventKind::Aborted, "interrupted (SIGINT)".to_string()),
+        End::Interrupted => (EventKind::Aborted, "interrupted (SIGINT, SIGTERM or SIGHUP)".to_string()),
         End::Alarm(a) => (EventKind::Aborted, a.to_string()),
     };
     event(kind, message, sim, archive, live)?;

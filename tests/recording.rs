@@ -221,27 +221,40 @@ fn recordings_are_never_overwritten() {
     assert_eq!(std::fs::read(&out).unwrap(), before);
 }
 
-#[test]
-fn an_interrupted_run_leaves_a_finished_readable_recording() {
-    let path = common::write_scene("sigint", &SCENE.replace("duration_s = 0.05", "duration_s = 100.0"), None);
+/// Runs the long scene, sends it `signal` after 1.5 s and checks the recording it leaves.
+fn interrupted_by(signal: &str) {
+    let path =
+        common::write_scene(&format!("sig{signal}"), &SCENE.replace("duration_s = 0.05", "duration_s = 100.0"), None);
     let out = path.with_file_name("run.mcap");
     let mut child = Command::new(env!("CARGO_BIN_EXE_cemdem"))
         .args(["run", path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    assert!(Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap().success());
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
+    assert_eq!(status.code(), Some(130), "{signal}");
     let rec = reader::read(&out, |_, _| ControlFlow::Continue(())).unwrap_or_else(|e| panic!("{e}"));
     assert!(rec.frames >= 2);
-    assert_eq!(rec.end().unwrap().3, "interrupted (SIGINT)");
+    assert_eq!(rec.end().unwrap().3, "interrupted (SIGINT, SIGTERM or SIGHUP)");
     let py = Command::new("python3")
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py"))
         .arg(&out)
         .output()
         .unwrap();
-    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
+    assert!(py.status.success(), "{signal}: {}", String::from_utf8_lossy(&py.stderr));
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_finished_readable_recording() {
+    interrupted_by("INT");
+}
+
+/// A batch scheduler's time limit (SIGTERM) or a closed terminal (SIGHUP) ends a run as Ctrl-C does.
+#[test]
+fn a_terminated_or_hung_up_run_leaves_a_finished_readable_recording() {
+    interrupted_by("TERM");
+    interrupted_by("HUP");
 }
 
 #[test]

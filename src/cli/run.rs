@@ -128,6 +128,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
     let mut live: Vec<Box<dyn Observer>> = Vec::new();
     let _web = start_live(&args, &header, scene.spec.output.levels, &mut live)?;
 
+    // SIGTERM and SIGHUP too: a batch scheduler's time limit or a closed terminal ends the
+    // recording as Ctrl-C does, finished and readable by any MCAP reader.
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
     let bar = if args.quiet {
         ProgressBar::hidden()
