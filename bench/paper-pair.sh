@@ -102,6 +102,15 @@ last_piece() { # base -> its last piece that holds a frame (nothing if none does
   return 0
 }
 
+# A signal to the script (a scheduler's SIGTERM, a closed terminal) reaches the run too, which
+# then ends its recording as on Ctrl-C; the next call continues from its last frame.
+child=
+on_signal() {
+  if [ -n "$child" ]; then kill -INT "$child" 2>/dev/null || true; wait "$child" || true; fi
+  exit 130
+}
+trap on_signal INT TERM HUP
+
 run() { # kind scene-and-sets...
   local kind=$1 base=$work/$1; shift
   while true; do
@@ -129,7 +138,10 @@ run() { # kind scene-and-sets...
     echo "$kind: $next" >&2
     start=$(date +%s)
     echo "$start" > "$next.start"
-    nice -n 19 "$cemdem" run --threads "$threads" --quiet --out "$next" "${cmd[@]}" > "$next.txt" 2>&1 || true
+    nice -n 19 "$cemdem" run --threads "$threads" --quiet --out "$next" "${cmd[@]}" > "$next.txt" 2>&1 &
+    child=$!
+    wait "$child" || true
+    child=
     echo $(( $(date +%s) - start )) > "$next.seconds"
     case "$(ended "$next")" in
       finished) ;;
@@ -167,8 +179,19 @@ for kind in plain adhesive; do
 done
 mkdir -p "$out"
 final=("$out/paper-$name.mcap" "$out/paper-$name-no-adhesion.mcap")
-for pair in "$a:${final[0]}" "$p:${final[1]}"; do
-  [ -e "${pair#*:}" ] || "$cemdem" run --resume "${pair%%:*}" --steps 0 --quiet --out "${pair#*:}"
+end_time() { # recording -> the simulated time of its last frame, as `cemdem info` prints it
+  "$cemdem" info "$1" 2>/dev/null | awk '$1 == "sim" { print $(NF - 1) }'
+}
+for pair in "adhesive:$a:${final[0]}" "plain:$p:${final[1]}"; do
+  IFS=: read -r kind last dest <<< "$pair"
+  [ -e "$dest" ] && continue
+  # A checkpoint at the run's end is its final frame already: moved, not copied anew, it stays
+  # the same object in git's history.
+  if [ -e "$saved/$kind.mcap" ] && [ "$(end_time "$saved/$kind.mcap")" = "$(end_time "$last")" ]; then
+    mv "$saved/$kind.mcap" "$dest"
+  else
+    "$cemdem" run --resume "$last" --steps 0 --quiet --out "$dest" > /dev/null
+  fi
 done
 rm -rf "$saved"  # the final frames stand for the checkpoints now
 "$cemdem" replay "${final[@]}" --zmin 0 --zmax 250 --json > "$out/packing.json"
