@@ -72,6 +72,10 @@ frames() { # recording -> its number of complete frames (0 if it cannot be read)
   "$cemdem" info "$1" 2>/dev/null | awk '$1 == "frames" { n = $2 } END { print n + 0 }'
 }
 
+end_time() { # recording -> the simulated time of its last frame, as `cemdem info` prints it
+  "$cemdem" info "$1" 2>/dev/null | awk '$1 == "sim" { print $(NF - 1) }'
+}
+
 killed_seconds() { # base -> writes the .seconds of its pieces that were killed running
   local k=0 p
   while [ -e "$(piece "$1" "$k")" ]; do
@@ -157,6 +161,11 @@ if [ "$checkpointing" = yes ]; then
     killed_seconds "$work/$kind"
     last=$(last_piece "$work/$kind")
     [ -n "$last" ] || { echo "$kind: no frame yet in $work" >&2; continue; }
+    # Copied anew, the same frame would be new bytes (the header names a temporary file).
+    if [ -e "$saved/$kind.mcap" ] && [ "$(end_time "$saved/$kind.mcap")" = "$(end_time "$last")" ]; then
+      echo "$kind: $saved/$kind.mcap holds its last frame already"
+      continue
+    fi
     rm -f "$saved/$kind.mcap"
     "$cemdem" run --resume "$last" --steps 0 --quiet --out "$saved/$kind.mcap" > /dev/null 2>&1
     wall_so_far "$work/$kind" > "$saved/$kind.seconds"
@@ -179,9 +188,6 @@ for kind in plain adhesive; do
 done
 mkdir -p "$out"
 final=("$out/paper-$name.mcap" "$out/paper-$name-no-adhesion.mcap")
-end_time() { # recording -> the simulated time of its last frame, as `cemdem info` prints it
-  "$cemdem" info "$1" 2>/dev/null | awk '$1 == "sim" { print $(NF - 1) }'
-}
 for pair in "adhesive:$a:${final[0]}" "plain:$p:${final[1]}"; do
   IFS=: read -r kind last dest <<< "$pair"
   [ -e "$dest" ] && continue
