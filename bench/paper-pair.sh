@@ -20,8 +20,8 @@
 #
 #   bash bench/paper-pair.sh --checkpoint NAME
 #
-# copies each run's last frame so far to recordings/checkpoints/NAME/<run>.mcap (committed, about
-# 1 MB, with <run>.seconds, its wall time so far): a run whose working folder is gone (a new
+# copies each run's last frame so far to recordings/checkpoints/NAME/<run>.mcap (committed, 2.4 MB
+# for the frictional pair's, with <run>.seconds, its wall time so far): a run whose working folder is gone (a new
 # machine, a fresh clone) continues from its checkpoint, bit for bit, and counts its time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -136,7 +136,7 @@ run() { # kind scene-and-sets...
       cmd=("$@" "${extra[@]}")
     else
       last=$(piece "$base" $((n - 1)))
-      if [ "$(ended "$last")" = finished ]; then echo "$last"; return; fi
+      if [ "$(ended "$last")" = finished ]; then return; fi
       cmd=(--resume "$last")
     fi
     echo "$kind: $next" >&2
@@ -175,12 +175,12 @@ if [ "$checkpointing" = yes ]; then
 fi
 
 for kind in $runs; do
-  if [ "$kind" = plain ]; then run plain "${plain[@]}" > /dev/null; else run adhesive "${adhesive[@]}" > /dev/null; fi
+  if [ "$kind" = plain ]; then run plain "${plain[@]}"; else run adhesive "${adhesive[@]}"; fi
 done
 p=$(last_piece "$work/plain")
 a=$(last_piece "$work/adhesive")
-for kind in plain adhesive; do
-  last=$(last_piece "$work/$kind")
+for last in "plain:$p" "adhesive:$a"; do
+  kind=${last%%:*} last=${last#*:}
   if [ -z "$last" ] || [ "$(ended "$last")" != finished ]; then
     echo "$kind has not reached 4 s: RUNS=$kind bash bench/paper-pair.sh $name continues it" >&2
     exit 0
