@@ -774,7 +774,7 @@ def status(cemdem, chosen, seeds):
     print("| point | seed | run | state | at [s] | of [s] | wall so far [s] | to go at most [s] |")
     print("| --- | ---: | --- | --- | ---: | ---: | ---: | ---: |")
     everything = points()
-    left, started, waiting = 0.0, 0, 0
+    left, started, untimed, waiting = 0.0, 0, 0, 0
     for name in chosen:
         point = everything[name]
         duration = duration_s(point)
@@ -796,11 +796,16 @@ def status(cemdem, chosen, seeds):
                 timed_to = 0.0 if not timed else t if timed[-1] == done[-1] else last_frame(cemdem, timed[-1])[1]
                 pace = timed_to / wall if wall > 0 else float("nan")
                 to_go = (duration - t) / pace if pace > 0 else float("nan")
-                left += 0.0 if math.isnan(to_go) else to_go
                 started += 1
-                print(f"| {name} | {seed} | {kind} | under way | {t:.2f} | {duration:g} | {wall} | {to_go:.0f} |")
-    print(f"\n{started} runs under way, at most {left / 3600:.1f} hours of one core still to go between them;"
-          f" {waiting} runs of these points and seeds not started.")
+                if math.isnan(to_go):
+                    untimed += 1  # only its running piece so far, whose wall time is not known yet
+                else:
+                    left += to_go
+                to_go_text = "not timed yet" if math.isnan(to_go) else f"{to_go:.0f}"
+                print(f"| {name} | {seed} | {kind} | under way | {t:.2f} | {duration:g} | {wall} | {to_go_text} |")
+    not_timed = f" ({untimed} of them not timed yet)" if untimed else ""
+    print(f"\n{started} runs under way{not_timed}, at most {left / 3600:.1f} hours of one core still to go"
+          f" between the timed ones; {waiting} runs of these points and seeds not started.")
 
 
 def seed_list(text):
