@@ -797,11 +797,12 @@ def status(cemdem, chosen, seeds):
                 pace = timed_to / wall if wall > 0 else float("nan")
                 to_go = (duration - t) / pace if pace > 0 else float("nan")
                 started += 1
-                if math.isnan(to_go):
-                    untimed += 1  # only its running piece so far, whose wall time is not known yet
+                if math.isnan(to_go):  # only its running piece so far, whose wall time is not known yet
+                    untimed += 1
+                    to_go_text = "not timed yet"
                 else:
                     left += to_go
-                to_go_text = "not timed yet" if math.isnan(to_go) else f"{to_go:.0f}"
+                    to_go_text = f"{to_go:.0f}"
                 print(f"| {name} | {seed} | {kind} | under way | {t:.2f} | {duration:g} | {wall} | {to_go_text} |")
     not_timed = f" ({untimed} of them not timed yet)" if untimed else ""
     print(f"\n{started} runs under way{not_timed}, at most {left / 3600:.1f} hours of one core still to go"

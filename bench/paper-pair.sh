@@ -21,8 +21,9 @@
 #   bash bench/paper-pair.sh --checkpoint NAME
 #
 # copies each run's last frame so far to recordings/checkpoints/NAME/<run>.mcap (committed, 2.4 MB
-# for the frictional pair's, with <run>.seconds, its wall time so far): a run whose working folder is gone (a new
-# machine, a fresh clone) continues from its checkpoint, bit for bit, and counts its time.
+# each for the frictional pair, with <run>.seconds, its wall time so far): a run whose working
+# folder is gone (a new machine, a fresh clone) continues from its checkpoint, bit for bit, and
+# counts its time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 checkpointing=no
