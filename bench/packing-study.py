@@ -140,7 +140,7 @@ def counts(sizes):
     volume for the same count (clinker's mean R^3 falls from 22.4 to 10.6 um^3); it gets as
     many more as keep each material's solid volume, so that it fills the box at insertion as
     the paper mix does, its bed is as tall, and the lowest three levels lie in it (with the same counts its beds were 50-70 um tall, below the
-    107 um those levels reach, BENCHMARKS "The packing study, first points")."""
+    107 um those levels reach, STUDIES.md "The first points")."""
     return [round(n * mean_cube_um3(paper) / mean_cube_um3(law))
             for n, paper, law in zip(COUNTS, RADII["paper"], RADII[sizes])]
 
