@@ -511,6 +511,37 @@ def inside_ratio(profiles, name, seed):
     return sum(runs[0][:n]) / sum(runs[1][:n])
 
 
+def pooled_spread(by_point):
+    """Lines on the ratio's seed-to-seed spread pooled over the points of each class that have two
+    or more seeds, and the points whose standard error at that spread is above 0.02. Two seeds
+    estimate a point's own spread poorly; points of a class share how a seed's insertion moves the
+    beds. The classes are the frictional points (mu_s > 0: the tangential force reaches the
+    centres) and the others (rolling resistance alone changes the spins only)."""
+    classes = {}
+    for name, rs in by_point.items():
+        classes.setdefault(float(rs[0]["mu_s"]) > 0, []).append(name)
+    lines = []
+    for frictional, names in sorted(classes.items(), reverse=True):
+        squares, dof = 0.0, 0
+        for name in names:
+            ratios = [float(r["ratio"]) for r in by_point[name]]
+            if len(ratios) > 1:
+                m = sum(ratios) / len(ratios)
+                squares += sum((v - m) ** 2 for v in ratios)
+                dof += len(ratios) - 1
+        label = "frictional points (mu_s > 0)" if frictional else "points without sliding friction"
+        if dof == 0:
+            lines.append(f"- {label}: no point with two seeds yet.")
+            continue
+        spread = math.sqrt(squares / dof)
+        over = [n for n in names if spread / math.sqrt(len(by_point[n])) > 0.02]
+        lines.append(f"- {label}: pooled spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom); at that spread "
+                     + (f"{math.ceil((spread / 0.02) ** 2)} seeds give 0.02, above it: " + ", ".join(over) + "." if over
+                        else "every point's standard error is 0.02 or less."))
+    return ["", "The ratio's seed-to-seed spread (standard deviation) pooled over the points with two or more",
+            "seeds, by class, and the standard error it gives each point over its seeds:", ""] + lines
+
+
 def summarise(rows):
     profiles = read_profiles()
     by_point = {}
@@ -562,6 +593,7 @@ def summarise(rows):
     short = [n for n, (_, se) in summary.items() if not se <= 0.02]
     if short:
         lines += ["", "Standard error above the goal of 0.02 (or one seed only): " + ", ".join(short) + "."]
+    lines += pooled_spread(by_point)
     with open(SUMMARY, "w") as f:
         f.write("\n".join(lines) + "\n")
     return summary
