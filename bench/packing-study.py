@@ -488,10 +488,20 @@ def write_table(rows):
             f.write("\t".join(c if isinstance(c, str) else fmt(c) for c in cells) + "\n")
 
 
+# The standard error of a point's ratio that the study aims at (issue 23).
+GOAL_SE = 0.02
+
+
+def mean_squares(values):
+    """The mean and the sum of squared deviations from it."""
+    m = sum(values) / len(values)
+    return m, sum((v - m) ** 2 for v in values)
+
+
 def mean_se(values):
     n = len(values)
-    m = sum(values) / n
-    se = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1) / n) if n > 1 else float("nan")
+    m, squares = mean_squares(values)
+    se = math.sqrt(squares / (n - 1) / n) if n > 1 else float("nan")
     return m, se
 
 
@@ -513,7 +523,7 @@ def inside_ratio(profiles, name, seed):
 
 def pooled_spread(by_point):
     """Lines on the ratio's seed-to-seed spread pooled over the points of each class that have two
-    or more seeds, and the points whose standard error at that spread is above 0.02. Two seeds
+    or more seeds, and the points whose standard error at that spread is above GOAL_SE. Two seeds
     estimate a point's own spread poorly; points of a class share how a seed's insertion moves the
     beds. The classes are the frictional points (mu_s > 0: the tangential force reaches the
     centres) and the others (rolling resistance alone changes the spins only)."""
@@ -522,22 +532,20 @@ def pooled_spread(by_point):
         classes.setdefault(float(rs[0]["mu_s"]) > 0, []).append(name)
     lines = []
     for frictional, names in sorted(classes.items(), reverse=True):
-        squares, dof = 0.0, 0
-        for name in names:
-            ratios = [float(r["ratio"]) for r in by_point[name]]
-            if len(ratios) > 1:
-                m = sum(ratios) / len(ratios)
-                squares += sum((v - m) ** 2 for v in ratios)
-                dof += len(ratios) - 1
+        squares = sum(mean_squares([float(r["ratio"]) for r in by_point[n]])[1] for n in names)
+        dof = sum(len(by_point[n]) - 1 for n in names)
         label = "frictional points (mu_s > 0)" if frictional else "points without sliding friction"
         if dof == 0:
             lines.append(f"- {label}: no point with two seeds yet.")
             continue
         spread = math.sqrt(squares / dof)
-        over = [n for n in names if spread / math.sqrt(len(by_point[n])) > 0.02]
-        lines.append(f"- {label}: pooled spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom); at that spread "
-                     + (f"{math.ceil((spread / 0.02) ** 2)} seeds give 0.02, above it: " + ", ".join(over) + "." if over
-                        else "every point's standard error is 0.02 or less."))
+        over = [n for n in names if spread / math.sqrt(len(by_point[n])) > GOAL_SE]
+        if over:
+            verdict = f"{math.ceil((spread / GOAL_SE) ** 2)} seeds give {GOAL_SE:g}, above it: {', '.join(over)}."
+        else:
+            verdict = f"every point's standard error is {GOAL_SE:g} or less."
+        lines.append(f"- {label}: pooled spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom);"
+                     f" at that spread {verdict}")
     return ["", "The ratio's seed-to-seed spread (standard deviation) pooled over the points with two or more",
             "seeds, by class, and the standard error it gives each point over its seeds:", ""] + lines
 
@@ -590,9 +598,9 @@ def summarise(rows):
                      f" | {avg('z_no', '{:.2f}')} | {avg('zstar_no', '{:.2f}')} | {avg('bed_um_adh', '{:.0f}')} | {avg('bed_um_no', '{:.0f}')}"
                      f" | {avg('sliding_adh')} | {avg('sliding_no')} | {avg('walls_adh', '{:.2f}')} | {avg('walls_no', '{:.2f}')}"
                      f" | {timed('wall_s_adh')} | {timed('wall_s_no')} | {avg('end_s_adh', '{:.1f}')} | {avg('end_s_no', '{:.1f}')} |")
-    short = [n for n, (_, se) in summary.items() if not se <= 0.02]
+    short = [n for n, (_, se) in summary.items() if not se <= GOAL_SE]
     if short:
-        lines += ["", "Standard error above the goal of 0.02 (or one seed only): " + ", ".join(short) + "."]
+        lines += ["", f"Standard error above the goal of {GOAL_SE:g} (or one seed only): " + ", ".join(short) + "."]
     lines += pooled_spread(by_point)
     with open(SUMMARY, "w") as f:
         f.write("\n".join(lines) + "\n")
