@@ -30,6 +30,7 @@ import json
 import math
 import os
 import random
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -196,6 +197,7 @@ def main():
             open(base + ".toml", "w").write(text.replace('csv = "start.csv"', f'csv = "collision-{k}.csv"'))
             open(base + ".csv", "w").write(csv)
             print(f"collision {k}: {outcome}: {err.strip().splitlines()[-1] if err.strip() else ''} ({base}.toml)", flush=True)
+    shutil.rmtree(work, ignore_errors=True)
     print(json.dumps({"seed": a.seed, "steps": a.steps, "counts": counts,
                       "largest_energy_ratio": max(gains) if gains else None, "kept": keep}))
 

@@ -7,7 +7,7 @@ use cemdem::physics::contact::overlap_history;
 use common::{csv, run_steps, simulation, write_scene};
 
 /// Two particles on the x axis with surface gap `gap` [m], `time` extra lines of the [time] table.
-fn pair_scene(tag: &str, r1: f64, r2: f64, gap: f64, forces: &str, extra: &str, time: &str) -> std::path::PathBuf {
+fn pair_scene(tag: &str, r1: f64, r2: f64, gap: f64, forces: &str, extra: &str, time: &str) -> common::TempPath {
     let (x1, z) = (50e-6, 50e-6);
     let rows = [([x1, 50e-6, z], r1, 1), ([x1 + r1 + r2 + gap, 50e-6, z], r2, 1)];
     write_scene(

@@ -14,7 +14,7 @@ const G: f64 = 9.81;
 
 /// One sphere of radius `r` resting on the floor (at its equilibrium overlap under gravity,
 /// stiffness 0.08 N/m), the sides periodic, no drag, no adhesion.
-fn sphere_on_floor(tag: &str, r: f64, contact: &str) -> std::path::PathBuf {
+fn sphere_on_floor(tag: &str, r: f64, contact: &str) -> common::TempPath {
     let mass = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * 2600.0;
     let z = r - mass * G / 0.08;
     write_scene(

@@ -98,14 +98,14 @@ const FUZZ_FLUID: &str = "[fluid]\ntemperature_k = 293.15\npermittivity = 60.35\
 
 /// `scene` (with `seed`, the fluid at `ionic` mol/m^3) and `csv` in a folder of their own,
 /// run at its defaults for `steps` steps (all if none): the run's JSON summary and the
-/// recording.
+/// folder, whose `run.mcap` is the recording.
 fn run_fuzz_case(
     tag: &str,
     (seed, ionic): (u64, f64),
     scene: &str,
     csv: Option<&str>,
     steps: Option<u64>,
-) -> (serde_json::Value, String) {
+) -> (serde_json::Value, common::TempPath) {
     let dir = common::temp_dir(tag);
     let body = format!("name = \"{tag}\"\nseed = {seed}\n{FUZZ_FLUID}ionic_strength_mol_per_m3 = {ionic}\n{scene}");
     std::fs::write(dir.join("scene.toml"), body).unwrap();
@@ -120,7 +120,7 @@ fn run_fuzz_case(
     }
     let run = common::cemdem(&args);
     assert!(run.status.success(), "{tag}: {}", String::from_utf8_lossy(&run.stderr));
-    (serde_json::from_slice(&run.stdout).unwrap(), out.to_str().unwrap().to_string())
+    (serde_json::from_slice(&run.stdout).unwrap(), dir)
 }
 
 /// The fuzz campaign's collision 527 (seed 1): two clinker-like spheres with the double layer
@@ -165,7 +165,7 @@ frame_interval_s = 3.190513e-04
          2.778055e-05,3.557406e-05,3.557406e-05,{r1:e},1,{v:e},0,0\n4.336758e-05,3.557406e-05,3.557406e-05,{r2:e},2,{:e},0,0\n",
         -v
     );
-    let (summary, recording) = run_fuzz_case("double-layer-wall", (1, 212.70625675697596), scene, Some(&csv), None);
+    let (summary, dir) = run_fuzz_case("double-layer-wall", (1, 212.70625675697596), scene, Some(&csv), None);
     assert_eq!(summary["end"], "finished", "{summary}");
     let mass = |r: f64| 3267.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let (m1, m2) = (mass(r1), mass(r2));
@@ -174,7 +174,8 @@ frame_interval_s = 3.190513e-04
     let ratio = (summary["kinetic_energy_j"].as_f64().unwrap() - centre_of_mass) / (before - centre_of_mass);
     assert!(ratio < 1.01, "the pair leaves with {ratio} times its kinetic energy");
     assert!(ratio > 0.5, "the double layer alone is conservative and the pair parts: {ratio}");
-    let info = common::cemdem(&["info", &recording, "--json"]);
+    let recording = dir.join("run.mcap");
+    let info = common::cemdem(&["info", recording.to_str().unwrap(), "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     let rule = info["metadata"]["dt_rule"].as_str().unwrap();
     assert!(rule.contains("on the double-layer wall"), "{rule}");

@@ -145,7 +145,8 @@ fn resuming_reproduces_the_uninterrupted_run_bit_for_bit() {
 #[test]
 fn a_recording_from_before_a_tighter_step_rule_resumes_at_its_own_step() {
     let old = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/high-speed-impact-4cb43d0.mcap");
-    let out = common::temp_dir("resume-old").join("resumed.mcap");
+    let dir = common::temp_dir("resume-old");
+    let out = dir.join("resumed.mcap");
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_cemdem"))
         .args(["run", "--resume", old, "--out", out.to_str().unwrap(), "--quiet", "--json"])
         .stdout(std::process::Stdio::piped())

@@ -13,7 +13,7 @@ const GAP: f64 = 20e-9;
 
 /// Two particles of radius R, gravity off: one 20 nm above the floor, one 20 nm from the side
 /// wall at x = 0 at mid-height, far from each other and from the other walls.
-fn two_near_walls(tag: &str, walls: &str, periodic: bool) -> std::path::PathBuf {
+fn two_near_walls(tag: &str, walls: &str, periodic: bool) -> common::TempPath {
     let rows = [([20e-6, 20e-6, R + GAP], R, 1), ([R + GAP, 20e-6, 20e-6], R, 1)];
     write_scene(
         tag,

@@ -6,6 +6,7 @@ usage: python3 tests/web_viewer.py URL SCREENSHOT.png SECONDS
 import base64
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -64,3 +65,5 @@ try:
     print(json.dumps({"title": title, "hosts": requested, "requests": sum(e.get("method") == "Network.requestWillBeSent" for e in events)}))
 finally:
     browser.kill()
+    browser.wait()
+    shutil.rmtree(profile, ignore_errors=True)

@@ -14,16 +14,53 @@ use std::time::Duration;
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
+/// A path in a fresh folder under the system temp dir, the folder removed with everything in it
+/// when the path is dropped, unless the test is failing: then it stays, named on stderr, for a
+/// look at what the run wrote.
+pub struct TempPath {
+    path: PathBuf,
+    folder: PathBuf,
+}
+
+impl std::ops::Deref for TempPath {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TempPath {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TempPath {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.path.as_os_str()
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {}", self.folder.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.folder);
+        }
+    }
+}
+
 /// A fresh folder under the system temp dir.
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
+pub fn temp_dir(tag: &str) -> TempPath {
+    let folder = std::env::temp_dir().join(format!(
         "cemdem-test-{}-{}-{}",
         std::process::id(),
         tag,
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    std::fs::create_dir_all(&folder).unwrap();
+    TempPath { path: folder.clone(), folder }
 }
 
 pub const FLUID_AND_MATERIALS: &str = r#"
@@ -111,15 +148,17 @@ impl Observer for Capture {
     }
 }
 
-/// Writes `scene.toml` (Table 1 materials plus `body`) and, if given, `start.csv`.
-pub fn write_scene(tag: &str, body: &str, csv: Option<&str>) -> PathBuf {
+/// Writes `scene.toml` (Table 1 materials plus `body`) and, if given, `start.csv`, into a
+/// folder of their own that lives as long as the returned path.
+pub fn write_scene(tag: &str, body: &str, csv: Option<&str>) -> TempPath {
     let dir = temp_dir(tag);
     if let Some(csv) = csv {
         std::fs::write(dir.join("start.csv"), csv).unwrap();
     }
-    let path = dir.join("scene.toml");
-    std::fs::write(&path, format!("name = \"{tag}\"\n{body}\n{FLUID_AND_MATERIALS}")).unwrap();
-    path
+    let mut scene = dir;
+    scene.path.push("scene.toml");
+    std::fs::write(&scene, format!("name = \"{tag}\"\n{body}\n{FLUID_AND_MATERIALS}")).unwrap();
+    scene
 }
 
 /// CSV rows `x_m,y_m,z_m,radius_m,material` from (position [m], radius [m], 1-based material).
