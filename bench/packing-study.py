@@ -619,7 +619,8 @@ def svg_open(width, height):
 
 
 def plot(summary):
-    """The ratio against mu_s, one curve per mu_r, one panel per fill, as a plain SVG."""
+    """The ratio against mu_s, one curve per mu_r, one panel per fill, as a plain SVG; the narrower
+    size distribution's points in the first panel as squares."""
     all_points = points()
     width, height, pad = 300, 260, 50
     colours = {0.0: "#1b9e77", 0.05: "#d95f02", 0.1: "#7570b3"}
@@ -641,26 +642,31 @@ def plot(summary):
             svg.append(f'<text x="12" y="{height / 2}" transform="rotate(-90 12 {height / 2})" text-anchor="middle">'
                        'packing with / without adhesion</text>')
         for k, (mur, colour) in enumerate(colours.items()):
-            # Each mu_r a few pixels to the side, so that points at the same mu_s stay apart.
+            # Each mu_r a few pixels to the side, so that points at the same mu_s stay apart, and
+            # the narrower mix's squares a few more.
             dodge = 5 * (k - 1)
-            pts = []
-            for name, (mus, r_mur, f, sizes) in all_points.items():
-                if r_mur == mur and f == fill and sizes == "paper" and name in summary:
-                    m, se = summary[name]
-                    pts.append((x_of(mus, x0) + dodge, y_of(m), se))
-            pts.sort()
-            if len(pts) > 1:
-                svg.append(f'<polyline fill="none" stroke="{colour}" points="' + " ".join(f"{x:.1f},{y:.1f}" for x, y, _ in pts) + '"/>')
-            for x, y, se in pts:
-                if not math.isnan(se):
-                    # The standard error over seeds, capped; a point without one has one seed.
-                    dy = se / 0.8 * (height - pad - 20)
-                    svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
-                    for cap in (y - dy, y + dy):
-                        svg.append(f'<line x1="{x - 3:.1f}" x2="{x + 3:.1f}" y1="{cap:.1f}" y2="{cap:.1f}" stroke="{colour}"/>')
-                    svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="{colour}"/>')
-                else:
-                    svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" fill="white" stroke="{colour}"/>')
+            for sizes, shift, dash in (("paper", 0, ""), ("narrow", 12, ' stroke-dasharray="3 2"')):
+                pts = []
+                for name, (mus, r_mur, f, s) in all_points.items():
+                    if r_mur == mur and f == fill and s == sizes and name in summary:
+                        m, se = summary[name]
+                        pts.append((x_of(mus, x0) + dodge + shift, y_of(m), se))
+                pts.sort()
+                if len(pts) > 1:
+                    svg.append(f'<polyline fill="none" stroke="{colour}"{dash} points="' + " ".join(f"{x:.1f},{y:.1f}" for x, y, _ in pts) + '"/>')
+                for x, y, se in pts:
+                    one_seed = math.isnan(se)
+                    if not one_seed:
+                        # The standard error over seeds, capped; a point without one has one seed.
+                        dy = se / 0.8 * (height - pad - 20)
+                        svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
+                        for cap in (y - dy, y + dy):
+                            svg.append(f'<line x1="{x - 3:.1f}" x2="{x + 3:.1f}" y1="{cap:.1f}" y2="{cap:.1f}" stroke="{colour}"/>')
+                    paint = f'fill="white" stroke="{colour}"' if one_seed else f'fill="{colour}"'
+                    if sizes == "paper":
+                        svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" {paint}/>')
+                    else:
+                        svg.append(f'<rect x="{x - 3:.1f}" y="{y - 3:.1f}" width="6" height="6" {paint}/>')
         if panel == 0:
             for k, (mur, colour) in enumerate(colours.items()):
                 svg.append(f'<text x="{x0 + width - 20}" y="{36 + 14 * k}" text-anchor="end" fill="{colour}">mu_r = {mur:g}</text>')
@@ -668,6 +674,7 @@ def plot(summary):
         if panel == 0:
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 13}">the paper: about 1/2</text>')
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 27}" font-size="10">bars: SE over seeds; open: one seed</text>')
+            svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 40}" font-size="10">squares, dashed: the narrower sizes</text>')
     svg.append("</svg>")
     with open(PLOT, "w") as f:
         f.write("\n".join(svg) + "\n")
