@@ -327,11 +327,17 @@ def run(cemdem, name, point, adhesive, seed, log):
             child = subprocess.Popen(cmd, cwd=ROOT, stdout=text, stderr=subprocess.STDOUT)
             CHILDREN.add(child)
             try:
-                code = child.wait()
+                # The wall time so far, rewritten every minute, so that a piece killed with its
+                # machine keeps it to within that minute.
+                while True:
+                    try:
+                        code = child.wait(timeout=60)
+                        break
+                    except subprocess.TimeoutExpired:
+                        write_seconds(out, t0)
             finally:
                 # Stopped or not, the piece's wall time counts (a stopped piece is resumed).
-                with open(out + ".seconds", "w") as f:
-                    f.write(f"{time.time() - t0:.0f}\n")
+                write_seconds(out, t0)
                 CHILDREN.discard(child)
         if STOPPING:
             return None
@@ -446,8 +452,15 @@ def row(cemdem, name, point, seed, adhesive_path, plain_path):
     return values
 
 
+def write_seconds(piece, t0):
+    """Writes the wall time [s] since `t0` beside `piece`, for [`piece_seconds`]."""
+    with open(piece + ".seconds", "w") as f:
+        f.write(f"{time.time() - t0:.0f}\n")
+
+
 def piece_seconds(piece):
-    """The wall time [s] a piece took, or None where it was not written (a killed run)."""
+    """The wall time [s] a piece took (to within a minute if it was killed), or None where it was
+    not written (a piece killed before the driver timed pieces every minute)."""
     try:
         return int(open(piece + ".seconds").read())
     except (OSError, ValueError):
