@@ -631,6 +631,23 @@ def svg_open(width, height):
             f'<rect width="{width}" height="{height}" fill="white"/>']
 
 
+def marker(x, y, dy, colour, square):
+    """A point at (x, y) [px] with its standard-error bar of half-height `dy` [px]: filled with the
+    bar, open without one (NaN: one seed); a circle, or a square for the narrower mix."""
+    out = []
+    one_seed = math.isnan(dy)
+    if not one_seed:
+        out.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
+        for cap in (y - dy, y + dy):
+            out.append(f'<line x1="{x - 3:.1f}" x2="{x + 3:.1f}" y1="{cap:.1f}" y2="{cap:.1f}" stroke="{colour}"/>')
+    paint = f'fill="white" stroke="{colour}"' if one_seed else f'fill="{colour}"'
+    if square:
+        out.append(f'<rect x="{x - 3:.1f}" y="{y - 3:.1f}" width="6" height="6" {paint}/>')
+    else:
+        out.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" {paint}/>')
+    return out
+
+
 def plot(summary):
     """The ratio against mu_s, one curve per mu_r, one panel per fill, as a plain SVG; the narrower
     size distribution's points in the first panel as squares."""
@@ -668,18 +685,7 @@ def plot(summary):
                 if len(pts) > 1:
                     svg.append(f'<polyline fill="none" stroke="{colour}"{dash} points="' + " ".join(f"{x:.1f},{y:.1f}" for x, y, _ in pts) + '"/>')
                 for x, y, se in pts:
-                    one_seed = math.isnan(se)
-                    if not one_seed:
-                        # The standard error over seeds, capped; a point without one has one seed.
-                        dy = se / 0.8 * (height - pad - 20)
-                        svg.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{y - dy:.1f}" y2="{y + dy:.1f}" stroke="{colour}"/>')
-                        for cap in (y - dy, y + dy):
-                            svg.append(f'<line x1="{x - 3:.1f}" x2="{x + 3:.1f}" y1="{cap:.1f}" y2="{cap:.1f}" stroke="{colour}"/>')
-                    paint = f'fill="white" stroke="{colour}"' if one_seed else f'fill="{colour}"'
-                    if sizes == "paper":
-                        svg.append(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="2.5" {paint}/>')
-                    else:
-                        svg.append(f'<rect x="{x - 3:.1f}" y="{y - 3:.1f}" width="6" height="6" {paint}/>')
+                    svg += marker(x, y, se / 0.8 * (height - pad - 20), colour, square=sizes != "paper")
         if panel == 0:
             for k, (mur, colour) in enumerate(colours.items()):
                 svg.append(f'<text x="{x0 + width - 20}" y="{36 + 14 * k}" text-anchor="end" fill="{colour}">mu_r = {mur:g}</text>')
