@@ -28,7 +28,8 @@
 # inertia the half floor adds, at
 # their automatic steps, the close-packed cluster bound) and the reference's own settings
 # with the half-step damping velocity, which tell the cost of the added inertia from that of
-# the damping velocity. With
+# the damping velocity, and the half floor at the reference's step, which tells it from that of
+# the step. With
 # `friction-no-adhesion` the same without adhesion (recordings/study-friction-no-adhesion/).
 #
 # Seeds are 1..N, or pieces joined by commas, each a seed A or the seeds A to B as A-B
@@ -89,6 +90,7 @@ options=(
   "floor-0.5x-half-step|time.stokes_time_floor_s=2.04e-5 time.dt_s=2.722026596291578e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
   "floor-0.25x-half-step|time.stokes_time_floor_s=1.02e-5 time.dt_s=1.8659972198783239e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
   "floor-0.125x-half-step|time.stokes_time_floor_s=5.1e-6 time.dt_s=1.3195302042948796e-7 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
+  "floor-0.5x-half-step-dt-4e-8|time.stokes_time_floor_s=2.04e-5 time.dt_s=4e-8 watchdog.max_overlap_over_rmin=0.9 time.damping_velocity=half_step"
   "reference-half-step|time.damping_velocity=half_step"
   "reference|"
 )
