@@ -560,7 +560,68 @@ def pooled_spread(by_point):
         lines.append(f"- {label}: pooled spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom);"
                      f" at that spread {verdict}")
     return ["", "The ratio's seed-to-seed spread (standard deviation) pooled over the points with two or more",
-            "seeds, by class, and the standard error it gives each point over its seeds:", ""] + lines
+            "seeds, by class, and the standard error it gives each point over its seeds:", ""] + lines + seed_offsets(by_point)
+
+
+def additive_fit(cells):
+    """Least squares of value = point + offset over cells {(point, offset): value}: the residual sum
+    of squares, its degrees of freedom, and the offsets' fitted values. Backfitting converges to the
+    least-squares fit; the degrees of freedom are the cells less the rank, points plus offsets less
+    one in each connected part of the design."""
+    point = {p: 0.0 for p, _ in cells}
+    offset = {o: 0.0 for _, o in cells}
+    for _ in range(10000):
+        moved = 0.0
+        for keys, own, other in ((point, 0, offset), (offset, 1, point)):
+            for k in keys:
+                values = [v - other[c[1 - own]] for c, v in cells.items() if c[own] == k]
+                new = sum(values) / len(values)
+                moved, keys[k] = max(moved, abs(new - keys[k])), new
+        if moved < 1e-13:
+            break
+    parent = {}
+
+    def root(node):
+        while parent.setdefault(node, node) != node:
+            node = parent[node]
+        return node
+
+    for p, o in cells:
+        parent[root(("point", p))] = root(("offset", o))
+    parts = len({root(("point", p)) for p, _ in cells})
+    squares = sum((v - point[p] - offset[o]) ** 2 for (p, o), v in cells.items())
+    return squares, len(cells) - len(point) - len(offset) + parts, offset
+
+
+def seed_offsets(by_point):
+    """Lines on the frictional points' spread once each seed's offset is taken out. A seed inserts
+    the same particles at the same places at every point with the same fill and sizes, so its
+    insertion can move every such point's ratio alike; the spread left after one offset per seed
+    and scene (ratio = point + offset) is what a difference between two points over the same seeds
+    carries, where the pooled spread above is what a point's own level carries."""
+    cells = {}
+    for name, rs in by_point.items():
+        for r in rs:
+            if float(r["mu_s"]) > 0:
+                cells[(name, (r["seed"], r["fill"], r["sizes"]))] = float(r["ratio"])
+    squares, dof, offset = additive_fit(cells) if cells else (0.0, 0, {})
+    if dof < 1:
+        return []
+    spread = math.sqrt(squares / dof)
+    scenes = {}
+    for (seed, fill, sizes), v in offset.items():
+        scenes.setdefault((fill, sizes), []).append(v)
+    shared = [vs for vs in scenes.values() if len(vs) > 1]
+    offsets = ""
+    if shared:
+        sd = math.sqrt(sum(mean_squares(vs)[1] for vs in shared) / sum(len(vs) - 1 for vs in shared))
+        offsets = f", the fitted offsets' standard deviation within a scene {sd:.3f}"
+    return ["", "With one offset per seed and scene (fill and sizes) taken out of the frictional points, ratio",
+            "= point + offset fitted by least squares: the spread that a difference between two points over",
+            "the same n seeds carries, as a standard error of spread x sqrt(2 / n), and how far the offsets,",
+            "which move every point of a scene alike, stand apart:", "",
+            f"- frictional points (mu_s > 0): spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom)"
+            f"{offsets}; a difference over two seeds: +- {spread:.3f}."]
 
 
 def summarise(rows):
