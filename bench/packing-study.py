@@ -815,7 +815,7 @@ def profile_plot(profiles):
                 continue
             drawn = False
             for kind, dash in (("adhesive", ""), ("plain", ' stroke-dasharray="5 3"')):
-                runs = [v for (n, _, r), v in profiles.items() if n == name and r == kind]
+                runs = [v for (n, _, r), v in sorted(profiles.items()) if n == name and r == kind]
                 if not runs:
                     continue
                 mean = [sum(v[k] for v in runs) / len(runs) for k in range(SLABS)]
@@ -1019,7 +1019,8 @@ def main():
             if f"profile_{tag}" in r:
                 profiles[(name, seed, kind)] = r[f"profile_{tag}"]
     write_profiles(profiles)
-    profile_plot(profiles)
+    # Drawn from the table as written, so that a run measured again draws what the table says.
+    profile_plot(read_profiles())
     rows = read_table()
     summary = summarise(rows)
     plot(summary)
