@@ -608,14 +608,19 @@ def seed_offsets(by_point):
     if dof < 1:
         return []
     spread = math.sqrt(squares / dof)
+    # An offset fitted at one point alone is that point's scatter, not a seed's shift.
+    shared_by = {}
+    for _, o in cells:
+        shared_by[o] = shared_by.get(o, 0) + 1
     scenes = {}
     for (seed, fill, sizes), v in offset.items():
-        scenes.setdefault((fill, sizes), []).append(v)
+        if shared_by[(seed, fill, sizes)] > 1:
+            scenes.setdefault((fill, sizes), []).append(v)
     shared = [vs for vs in scenes.values() if len(vs) > 1]
     offsets = ""
     if shared:
         sd = math.sqrt(sum(mean_squares(vs)[1] for vs in shared) / sum(len(vs) - 1 for vs in shared))
-        offsets = f", the fitted offsets' standard deviation within a scene {sd:.3f}"
+        offsets = f", the standard deviation within a scene of the offsets fitted at two or more points {sd:.3f}"
     return ["", "With one offset per seed and scene (fill and sizes) taken out of the frictional points, ratio",
             "= point + offset fitted by least squares: the spread that a difference between two points over",
             "the same n seeds carries, as a standard error of spread x sqrt(2 / n), and how far the offsets,",
