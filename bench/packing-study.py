@@ -66,6 +66,7 @@ docs/packing-study-profiles.tsv (each run's last frame's packing per 10 um slab 
 and docs/packing-study-profiles.svg (those profiles, mean over seeds, a panel per fill).
 """
 import argparse
+import collections
 import concurrent.futures
 import importlib.util
 import json
@@ -534,6 +535,11 @@ def inside_ratio(profiles, name, seed):
     return sum(runs[0][:n]) / sum(runs[1][:n])
 
 
+def frictional(row):
+    """Whether a row's point has sliding friction (mu_s > 0), the class the spread lines pool by."""
+    return float(row["mu_s"]) > 0
+
+
 def pooled_spread(by_point):
     """Lines on the ratio's seed-to-seed spread pooled over the points of each class that have two
     or more seeds, and the points whose standard error at that spread is above GOAL_SE. Two seeds
@@ -542,12 +548,12 @@ def pooled_spread(by_point):
     centres) and the others (rolling resistance alone changes the spins only)."""
     classes = {}
     for name, rs in by_point.items():
-        classes.setdefault(float(rs[0]["mu_s"]) > 0, []).append(name)
+        classes.setdefault(frictional(rs[0]), []).append(name)
     lines = []
-    for frictional, names in sorted(classes.items(), reverse=True):
+    for with_friction, names in sorted(classes.items(), reverse=True):
         squares = sum(mean_squares([float(r["ratio"]) for r in by_point[n]])[1] for n in names)
         dof = sum(len(by_point[n]) - 1 for n in names)
-        label = "frictional points (mu_s > 0)" if frictional else "points without sliding friction"
+        label = "frictional points (mu_s > 0)" if with_friction else "points without sliding friction"
         if dof == 0:
             lines.append(f"- {label}: no point with two seeds yet.")
             continue
@@ -602,16 +608,14 @@ def seed_offsets(by_point):
     cells = {}
     for name, rs in by_point.items():
         for r in rs:
-            if float(r["mu_s"]) > 0:
+            if frictional(r):
                 cells[(name, (r["seed"], r["fill"], r["sizes"]))] = float(r["ratio"])
     squares, dof, offset = additive_fit(cells) if cells else (0.0, 0, {})
     if dof < 1:
         return []
     spread = math.sqrt(squares / dof)
     # An offset fitted at one point alone is that point's scatter, not a seed's shift.
-    shared_by = {}
-    for _, o in cells:
-        shared_by[o] = shared_by.get(o, 0) + 1
+    shared_by = collections.Counter(o for _, o in cells)
     scenes = {}
     for (seed, fill, sizes), v in offset.items():
         if shared_by[(seed, fill, sizes)] > 1:
@@ -626,7 +630,7 @@ def seed_offsets(by_point):
             "the same n seeds carries, as a standard error of spread x sqrt(2 / n), and how far the offsets,",
             "which move every point of a scene alike, stand apart:", "",
             f"- frictional points (mu_s > 0): spread {spread:.3f} ({dof} degree{'s' if dof > 1 else ''} of freedom)"
-            f"{offsets}; a difference over two seeds: +- {spread:.3f}."]
+            f"{offsets}."]
 
 
 def summarise(rows):
