@@ -378,15 +378,17 @@ def slabs(cemdem, path):
 
 def bed_height_um(profile, bulk):
     """The top [um] of the bed in a run's slabs ([`slabs`]): the top of the last slab of the
-    run from the floor up whose packing is at half the lowest three levels' packing or more
-    (10 um slabs, so that one slab's fluctuation does not end the bed; the slabs at the floor,
-    which the spheres touch at points, may start below it)."""
+    run from the floor up whose packing is at half the lowest three levels' packing or more,
+    the run ending at the first two such slabs in a row that are not (10 um slabs: a loose
+    adhesive bed can hold a single 10 um slab of one floc's gap below half, as seed 2 of the
+    fifth fill with periodic sides does at 40-50 um under a bed reaching 160 um; the slabs at
+    the floor, which the spheres touch at points, may start below it)."""
+    dense = [phi >= 0.5 * bulk for phi in profile]
     top, entered = 0.0, False
-    for k, phi in enumerate(profile):
-        dense = phi >= 0.5 * bulk
-        if entered and not dense:
+    for k, here in enumerate(dense):
+        if entered and not here and (k + 1 == len(dense) or not dense[k + 1]):
             break
-        if dense:
+        if here:
             entered, top = True, (k + 1) * SLAB_UM
     return top
 
@@ -763,7 +765,8 @@ def plot(summary):
         if panel == 0:
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 13}">the paper: about 1/2</text>')
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 27}" font-size="10">bars: SE over seeds; open: one seed</text>')
-            svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 40}" font-size="10">squares, dashed: the narrower sizes</text>')
+            if any(all_points[name][3] != "paper" for name in summary):
+                svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 40}" font-size="10">squares, dashed: the narrower sizes</text>')
     svg.append("</svg>")
     with open(PLOT, "w") as f:
         f.write("\n".join(svg) + "\n")
@@ -1021,12 +1024,16 @@ def main():
             if all(paths):
                 rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
                 log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
-    write_table(rows)
     profiles = read_profiles()
     for (name, seed), r in rows.items():
         for kind, tag in (("adhesive", "adh"), ("plain", "no")):
             if f"profile_{tag}" in r:
                 profiles[(name, seed, kind)] = r[f"profile_{tag}"]
+            elif (name, seed, kind) in profiles:
+                # From the committed profile, so that a rule changed since a run was measured
+                # reaches the runs whose recordings are on another machine.
+                r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
+    write_table(rows)
     write_profiles(profiles)
     # Drawn from the table as written, so that a run measured again draws what the table says.
     profile_plot(read_profiles())
