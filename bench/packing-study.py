@@ -377,12 +377,12 @@ def slabs(cemdem, path):
 
 
 def bed_height_um(profile, bulk):
-    """The top [um] of the bed in a run's slabs ([`slabs`]): the top of the last slab of the
-    run from the floor up whose packing is at half the lowest three levels' packing or more,
-    the run ending at the first two such slabs in a row that are not (10 um slabs: a loose
-    adhesive bed can hold a single 10 um slab of one floc's gap below half, as seed 2 of the
-    fifth fill with periodic sides does at 40-50 um under a bed reaching 160 um; the slabs at
-    the floor, which the spheres touch at points, may start below it)."""
+    """The top [um] of the bed in a run's slabs ([`slabs`]): reading up from the floor, the top
+    of the last slab whose packing is at half the lowest three levels' packing or more before
+    the first two slabs in a row below that. One loose slab does not end the bed, since a loose
+    adhesive bed can hold a gap between flocs 10 um tall (seed 2 of the fifth fill with
+    periodic sides: one at 40-50 um under a bed reaching 160 um); the slabs at the floor, which
+    the spheres touch at points, may start below half."""
     dense = [phi >= 0.5 * bulk for phi in profile]
     top, entered = 0.0, False
     for k, here in enumerate(dense):
