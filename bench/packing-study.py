@@ -437,7 +437,6 @@ def row(cemdem, name, point, seed, adhesive_path, plain_path):
         values[f"phi_{tag}"], values[f"phi_{tag}_centre"] = lowest3(exact), lowest3(centre)
         values[f"z_{tag}"], values[f"zstar_{tag}"] = s["mean_coordination"], s["mean_coordination_without_rattlers"]
         values[f"profile_{tag}"] = slabs(cemdem, path)
-        values[f"bed_um_{tag}"] = bed_height_um(values[f"profile_{tag}"], values[f"phi_{tag}"])
         values[f"sliding_{tag}"] = s["friction"]["sliding_fraction"] if s.get("friction") else 0.0
         # The weight the side walls hold up by friction, a share (none without wall friction).
         support = exact.get("wall_support")
@@ -621,12 +620,18 @@ def seed_offsets(by_point):
     scenes = {}
     for (seed, fill, sizes), v in offset.items():
         if shared_by[(seed, fill, sizes)] > 1:
-            scenes.setdefault((fill, sizes), []).append(v)
-    shared = [vs for vs in scenes.values() if len(vs) > 1]
+            scenes.setdefault((fill, sizes), {})[int(seed)] = v
+    shared = {scene: by_seed for scene, by_seed in scenes.items() if len(by_seed) > 1}
     offsets = ""
     if shared:
-        sd = math.sqrt(sum(mean_squares(vs)[1] for vs in shared) / sum(len(vs) - 1 for vs in shared))
-        offsets = f", the standard deviation within a scene of the offsets fitted at two or more points {sd:.3f}"
+        vs = [list(by_seed.values()) for by_seed in shared.values()]
+        sd = math.sqrt(sum(mean_squares(v)[1] for v in vs) / sum(len(v) - 1 for v in vs))
+        relative = "; ".join(
+            f"fill {fill}, {sizes} sizes: " + ", ".join(f"seed {s} {by_seed[s] - by_seed[min(by_seed)]:+.3f}"
+                                                       for s in sorted(by_seed) if s != min(by_seed))
+            for (fill, sizes), by_seed in sorted(shared.items()))
+        offsets = (f", the standard deviation within a scene of the offsets fitted at two or more points {sd:.3f}"
+                   f" (from the scene's first seed: {relative})")
     return ["", "With one offset per seed and scene (fill and sizes) taken out of the frictional points, ratio",
             "= point + offset fitted by least squares: the spread that a difference between two points over",
             "the same n seeds carries, as a standard error of spread x sqrt(2 / n), and how far the offsets,",
@@ -765,7 +770,7 @@ def plot(summary):
         if panel == 0:
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 13}">the paper: about 1/2</text>')
             svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 27}" font-size="10">bars: SE over seeds; open: one seed</text>')
-            if any(all_points[name][3] != "paper" for name in summary):
+            if any(s != "paper" for name, (_, _, _, s) in all_points.items() if name in summary):
                 svg.append(f'<text x="{x0 + pad + 4}" y="{y_of(0.5) + 40}" font-size="10">squares, dashed: the narrower sizes</text>')
     svg.append("</svg>")
     with open(PLOT, "w") as f:
@@ -1029,9 +1034,9 @@ def main():
         for kind, tag in (("adhesive", "adh"), ("plain", "no")):
             if f"profile_{tag}" in r:
                 profiles[(name, seed, kind)] = r[f"profile_{tag}"]
-            elif (name, seed, kind) in profiles:
-                # From the committed profile, so that a rule changed since a run was measured
-                # reaches the runs whose recordings are on another machine.
+            if (name, seed, kind) in profiles:
+                # Derived here from the profile the study keeps, so that the rule reaches every
+                # run, those whose recordings are on another machine too.
                 r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
     write_table(rows)
     write_profiles(profiles)
