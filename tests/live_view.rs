@@ -130,7 +130,8 @@ fn position_updates(rrd: &Path) -> u64 {
 }
 
 /// A minute of the paper scene saved as .rrd holds at least one position update per second of
-/// wall time, though the archive's frames come once a minute or so (every 0.01 s simulated).
+/// wall time, though the archive's frames come every 0.01 s simulated, some 15-20 s of wall time
+/// on a 2026 core: the archive keeps its cadence, whatever the host's speed.
 #[test]
 fn a_minute_of_the_paper_scene_in_an_rrd_updates_positions_every_second() {
     let dir = common::temp_dir("rrd-rate");
@@ -150,7 +151,10 @@ fn a_minute_of_the_paper_scene_in_an_rrd_updates_positions_every_second() {
     let updates = position_updates(&rrd);
     assert!(updates as f64 >= wall, "{updates} position updates in {wall:.1} s of wall time");
     let frames = reader::read(&dir.join("run.mcap"), |_, _| ControlFlow::Continue(())).unwrap().frames;
-    assert!(frames <= 3, "the archive keeps its own cadence: {frames} frames");
+    assert!(
+        (frames as f64) < updates as f64 / 4.0,
+        "the archive keeps its own cadence: {frames} frames against {updates} live updates"
+    );
 }
 
 /// A viewer that stops reading (SIGSTOP) fills the stream's buffers: the run drops live updates
