@@ -626,10 +626,11 @@ def seed_offsets(by_point):
     if shared:
         vs = [list(by_seed.values()) for by_seed in shared.values()]
         sd = math.sqrt(sum(mean_squares(v)[1] for v in vs) / sum(len(v) - 1 for v in vs))
-        relative = "; ".join(
-            f"fill {fill}, {sizes} sizes: " + ", ".join(f"seed {s} {by_seed[s] - by_seed[min(by_seed)]:+.3f}"
-                                                       for s in sorted(by_seed) if s != min(by_seed))
-            for (fill, sizes), by_seed in sorted(shared.items()))
+        def from_first(by_seed):
+            first, *others = sorted(by_seed)
+            return ", ".join(f"seed {s} {by_seed[s] - by_seed[first]:+.3f}" for s in others)
+        relative = "; ".join(f"fill {fill}, {sizes} sizes: {from_first(by_seed)}"
+                             for (fill, sizes), by_seed in sorted(shared.items()))
         offsets = (f", the standard deviation within a scene of the offsets fitted at two or more points {sd:.3f}"
                    f" (from the scene's first seed: {relative})")
     return ["", "With one offset per seed and scene (fill and sizes) taken out of the frictional points, ratio",

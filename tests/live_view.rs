@@ -130,8 +130,9 @@ fn position_updates(rrd: &Path) -> u64 {
 }
 
 /// A minute of the paper scene saved as .rrd holds at least one position update per second of
-/// wall time, though the archive's frames come every 0.01 s simulated, some 15-20 s of wall time
-/// on a 2026 core: the archive keeps its cadence, whatever the host's speed.
+/// wall time, though the archive's frames come every 0.01 s simulated (in this test's minute: 4
+/// frames on the host of 2026-12-24, at most 3 on slower ones): the archive keeps its cadence,
+/// whatever the host's speed.
 #[test]
 fn a_minute_of_the_paper_scene_in_an_rrd_updates_positions_every_second() {
     let dir = common::temp_dir("rrd-rate");
