@@ -9,6 +9,7 @@ over sliding and rolling friction, the initial fill and the size distribution.
     python3 bench/packing-study.py --report           # the tables and plot from what has run
     python3 bench/packing-study.py --settle-check     # what the settling rule costs
     python3 bench/packing-study.py --status           # where each run stands, and what is left
+    python3 bench/packing-study.py --seeds-table --points mus0.5-mur0.1 --seeds 1-5   # seed by seed
     python3 bench/packing-study.py --flocs 390 --points mus0-mur0 --seeds 1   # flocs above the bed
     python3 bench/packing-study.py --sides periodic --points mus0.5-mur0 --seeds 1   # no walls
     python3 bench/packing-study.py --sides attracting --points mus0-mur0 --seeds 1   # clinker walls
@@ -483,10 +484,12 @@ def fmt(v):
     return str(v)
 
 
-def read_table():
+def read_table(path=None):
+    """A study's table (this column's unless `path`): (point, seed) -> its row."""
     rows = {}
-    if os.path.exists(TABLE):
-        with open(TABLE) as f:
+    path = path or TABLE
+    if os.path.exists(path):
+        with open(path) as f:
             header = f.readline().rstrip("\n").split("\t")
             for line in f:
                 cells = dict(zip(header, line.rstrip("\n").split("\t")))
@@ -541,24 +544,33 @@ def frictional(row):
     return float(row["mu_s"]) > 0
 
 
-def pooled_spread(by_point):
-    """Lines on the ratio's seed-to-seed spread pooled over the points of each class that have two
-    or more seeds, and the points whose standard error at that spread is above GOAL_SE. Two seeds
-    estimate a point's own spread poorly; points of a class share how a seed's insertion moves the
-    beds. The classes are the frictional points (mu_s > 0: the tangential force reaches the
-    centres) and the others (rolling resistance alone changes the spins only)."""
+def class_spreads(by_point):
+    """Per class (frictional or not, `frictional`): its points, the ratio's seed-to-seed spread
+    pooled over those with two or more seeds, and its degrees of freedom (spread NaN at none).
+    Two seeds estimate a point's own spread poorly; points of a class share how a seed's
+    insertion moves the beds. The classes are the frictional points (mu_s > 0: the tangential
+    force reaches the centres) and the others (rolling resistance alone changes the spins
+    only)."""
     classes = {}
     for name, rs in by_point.items():
         classes.setdefault(frictional(rs[0]), []).append(name)
-    lines = []
-    for with_friction, names in sorted(classes.items(), reverse=True):
+    out = {}
+    for with_friction, names in classes.items():
         squares = sum(mean_squares([float(r["ratio"]) for r in by_point[n]])[1] for n in names)
         dof = sum(len(by_point[n]) - 1 for n in names)
+        out[with_friction] = (names, math.sqrt(squares / dof) if dof else float("nan"), dof)
+    return out
+
+
+def pooled_spread(by_point):
+    """Lines on the ratio's seed-to-seed spread pooled over the points of each class
+    (`class_spreads`), and the points whose standard error at that spread is above GOAL_SE."""
+    lines = []
+    for with_friction, (names, spread, dof) in sorted(class_spreads(by_point).items(), reverse=True):
         label = "frictional points (mu_s > 0)" if with_friction else "points without sliding friction"
         if dof == 0:
             lines.append(f"- {label}: no point with two seeds yet.")
             continue
-        spread = math.sqrt(squares / dof)
         over = [n for n in names if spread / math.sqrt(len(by_point[n])) > GOAL_SE]
         if over:
             verdict = f"{math.ceil((spread / GOAL_SE) ** 2)} seeds give {GOAL_SE:g}, above it: {', '.join(over)}."
@@ -696,6 +708,66 @@ def summarise(rows):
     with open(SUMMARY, "w") as f:
         f.write("\n".join(lines) + "\n")
     return summary
+
+
+def seeds_table(chosen, seeds):
+    """STUDIES.md's per-seed tables, from the committed tables alone: per point each seed's ratio,
+    their mean +- its standard error, its last seed's packings, wall support, end and wall time;
+    with walls, the periodic column's ratio over all its seeds and walled - periodic, with its
+    standard error sqrt(se1^2 + se2^2) and how many of them the difference is. A mean of one
+    seed takes its standard error from its class's pooled spread (`class_spreads`)."""
+
+    def by_point(rows):
+        out = {}
+        for (name, _), r in rows.items():
+            out.setdefault(name, []).append(r)
+        return out
+
+    def ratio(rs, spreads):
+        m, se = mean_se([float(r["ratio"]) for r in rs])
+        if len(rs) > 1:
+            return m, se, f"{m:.3f} +- {se:.3f}"
+        se = spreads[frictional(rs[0])][1]
+        return m, se, f"{m:.3f} +- {se:.3f} (one seed, at the pooled spread)"
+
+    rows = read_table()
+    spreads = class_spreads(by_point(rows))
+    periodic = None
+    if SIDES != "periodic":
+        periodic = by_point(read_table(os.path.join(os.path.dirname(TABLE), "packing-study-periodic.tsv")))
+        periodic_spreads = class_spreads(periodic)
+    head = ["point"] + [f"seed {s}" for s in seeds] + ["mean +- se", "last seed", "phi adh / no"]
+    if SIDES != "periodic":
+        head.append("walls hold adh / no")
+    head += ["end adh / no [s]", "wall adh / no [s]"]
+    if periodic is not None:
+        head += ["periodic, all seeds", "walled - periodic"]
+    numeric = len(seeds) + 2
+    print("| " + " | ".join(head) + " |")
+    print("| " + " | ".join(["---"] + ["---:"] * numeric + ["---"] * (len(head) - 1 - numeric - 2 * (periodic is not None))
+                            + ["---:", "---:"] * (periodic is not None)) + " |")
+    pair = lambda r, c, f: " / ".join(f(float(r[f"{c}_{tag}"])) for tag in ("adh", "no"))
+    seconds = lambda v: "unknown" if math.isnan(v) else f"{v:,.0f}"
+    for name in chosen:
+        own = {s: rows[(name, s)] for s in seeds if (name, s) in rows}
+        if not own:
+            continue
+        m, se, text = ratio(list(own.values()), spreads)
+        last = max(own)
+        r = own[last]
+        cells = [name] + [f"{float(own[s]['ratio']):.3f}" if s in own else "" for s in seeds]
+        cells += [text, str(last), pair(r, "phi", "{:.3f}".format)]
+        if SIDES != "periodic":
+            cells.append(pair(r, "walls", lambda v: f"{100 * v:.0f} %"))
+        cells += [pair(r, "end_s", "{:g}".format), pair(r, "wall_s", seconds)]
+        if periodic is not None:
+            if name not in periodic:
+                cells += ["not run", ""]
+            else:
+                pm, pse, ptext = ratio(periodic[name], periodic_spreads)
+                both = math.hypot(se, pse)
+                cells += [ptext, f"{m - pm:+.3f} +- {both:.3f} ({(m - pm) / both:.1f})"]
+        print("| " + " | ".join(cells) + " |")
 
 
 def fill_title(fill):
@@ -976,6 +1048,8 @@ def main():
                         help="print the flocs in the suspension when the bed first holds BED particles")
     parser.add_argument("--status", action="store_true",
                         help="print where each run of the points and seeds stands and how long it has at most to go")
+    parser.add_argument("--seeds-table", action="store_true",
+                        help="print the points' ratios seed by seed from the committed table, against the periodic column's")
     parser.add_argument("--settle-check", action="store_true",
                         help="print what ending at the settling rule would have cost the runs that went their full length")
     args = parser.parse_args()
@@ -989,6 +1063,9 @@ def main():
     if args.list:
         for name in chosen:
             print(name, " ".join(point_sets(everything[name])))
+        return
+    if args.seeds_table:
+        seeds_table(chosen, seed_list(args.seeds))
         return
     if not os.path.exists(cemdem):
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
