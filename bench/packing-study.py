@@ -713,7 +713,7 @@ def summarise(rows):
 def seeds_table(chosen, seeds):
     """STUDIES.md's per-seed tables, from the committed tables alone: per point each seed's ratio,
     their mean +- its standard error, its last seed's packings, wall support, end and wall time;
-    with walls, the periodic column's ratio over all its seeds and walled - periodic, with its
+    with walls, the periodic column's ratio over all its seeds and walls - periodic, with its
     standard error sqrt(se1^2 + se2^2) and how many of them the difference is. A mean of one
     seed takes its standard error from its class's pooled spread (`class_spreads`)."""
 
@@ -741,7 +741,7 @@ def seeds_table(chosen, seeds):
         head.append("walls hold adh / no")
     head += ["end adh / no [s]", "wall adh / no [s]"]
     if periodic is not None:
-        head += ["periodic, all seeds", "walled - periodic"]
+        head += ["periodic, all seeds", f"{'walled' if SIDES == 'walls' else SIDES} - periodic"]
     numeric = len(seeds) + 2
     print("| " + " | ".join(head) + " |")
     print("| " + " | ".join(["---"] + ["---:"] * numeric + ["---"] * (len(head) - 1 - numeric - 2 * (periodic is not None))
