@@ -1,7 +1,7 @@
 //! The run loop: steps the simulation, hands frames to observers at their cadences, runs the
 //! watchdogs and the settling test, and always ends with a final frame and an end event.
 
-use crate::analysis::packing::{Footprint, profile};
+use crate::analysis::packing::{Footprint, Slabs, profile};
 use crate::analysis::report::default_range;
 use crate::analysis::structure::analyse;
 use crate::engine::Simulation;
@@ -95,7 +95,11 @@ pub fn frame_stats(
         max_speed: frame.max_speed(),
         contacts: s.contacts,
         mean_coordination: s.mean_coordination,
-        levels: if z1 > z0 { profile(frame, particles, materials, footprint, z0, z1, levels) } else { Vec::new() },
+        levels: if z1 > z0 {
+            profile(frame, particles, materials, footprint, Slabs::new(z0, z1, levels))
+        } else {
+            Vec::new()
+        },
     }
 }
 

@@ -69,59 +69,82 @@ pub enum Measure {
 }
 
 /// The packing profile by `measure` ([`profile`] or [`centre_profile`]).
-#[allow(clippy::too_many_arguments)]
 pub fn profile_by(
     measure: Measure,
     frame: &Frame,
     particles: &Particles,
     materials: usize,
     footprint: Footprint,
-    z_min: f64,
-    z_max: f64,
-    levels: usize,
+    slabs: Slabs,
 ) -> Vec<Level> {
     match measure {
-        Measure::Exact => profile(frame, particles, materials, footprint, z_min, z_max, levels),
-        Measure::Centre => centre_profile(frame, particles, materials, footprint, z_min, z_max, levels),
+        Measure::Exact => profile(frame, particles, materials, footprint, slabs),
+        Measure::Centre => centre_profile(frame, particles, materials, footprint, slabs),
     }
 }
 
-/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m] over
-/// `footprint`, each sphere's whole volume 4/3 pi R^3 counted in the slab of its centre
-/// ([`Measure::Centre`]), walls or not.
+/// Equal height slabs, the levels of a profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slabs {
+    /// Bottom of the lowest slab [m].
+    pub z_min_m: f64,
+    /// Top of the highest slab [m].
+    pub z_max_m: f64,
+    pub levels: usize,
+}
+
+impl Slabs {
+    /// `levels` equal slabs between `z_min_m` and `z_max_m` [m].
+    pub fn new(z_min_m: f64, z_max_m: f64, levels: usize) -> Slabs {
+        Slabs { z_min_m, z_max_m, levels }
+    }
+
+    /// [m]
+    fn thickness(&self) -> f64 {
+        (self.z_max_m - self.z_min_m) / self.levels as f64
+    }
+
+    /// The index of the slab holding height `z` [m], as a float: negative below the slabs,
+    /// `levels` or more above them.
+    fn index_of(&self, z: f64) -> f64 {
+        ((z - self.z_min_m) / self.thickness()).floor()
+    }
+
+    /// The slabs as levels with nothing in them yet.
+    fn empty_levels(&self, materials: usize) -> Vec<Level> {
+        let dz = self.thickness();
+        (0..self.levels)
+            .map(|l| Level {
+                z_min_m: self.z_min_m + l as f64 * dz,
+                z_max_m: self.z_min_m + (l + 1) as f64 * dz,
+                packing_density: 0.0,
+                particles: 0,
+                by_material: vec![0.0; materials],
+            })
+            .collect()
+    }
+}
+
+/// The packing profile over `slabs` and `footprint`, each sphere's whole volume 4/3 pi R^3
+/// counted in the slab of its centre ([`Measure::Centre`]), walls or not.
 pub fn centre_profile(
     frame: &Frame,
     particles: &Particles,
     materials: usize,
     footprint: Footprint,
-    z_min: f64,
-    z_max: f64,
-    levels: usize,
+    slabs: Slabs,
 ) -> Vec<Level> {
-    let dz = (z_max - z_min) / levels as f64;
-    let mut out = empty_levels(materials, z_min, dz, levels);
+    let mut out = slabs.empty_levels(materials);
     for (i, p) in frame.position.iter().enumerate() {
-        let l = ((p[2] - z_min) / dz).floor();
-        if l >= 0.0 && (l as usize) < levels {
+        let l = slabs.index_of(p[2]);
+        if l >= 0.0 && (l as usize) < slabs.levels {
             let lev = &mut out[l as usize];
             lev.particles += 1;
             lev.by_material[particles.material[i] as usize] += 4.0 / 3.0 * PI * particles.radius[i].powi(3);
         }
     }
-    normalise(&mut out, footprint.area * dz);
+    normalise(&mut out, footprint.area * slabs.thickness());
     out
-}
-
-fn empty_levels(materials: usize, z_min: f64, dz: f64, levels: usize) -> Vec<Level> {
-    (0..levels)
-        .map(|l| Level {
-            z_min_m: z_min + l as f64 * dz,
-            z_max_m: z_min + (l + 1) as f64 * dz,
-            packing_density: 0.0,
-            particles: 0,
-            by_material: vec![0.0; materials],
-        })
-        .collect()
 }
 
 /// Solid volumes per level to fractions of the slab volume `slab` [m^3].
@@ -291,8 +314,8 @@ fn intersection_band(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f
     IntersectionCircle::of(p1, r1, p2, r2, d).map_or((0.0, 0.0), |c| (c.centre_z - c.reach, c.centre_z + c.reach))
 }
 
-/// The packing profile over `levels` equal slabs between `z_min` and `z_max` [m] over
-/// `footprint`. Overlapping pairs are taken from the frame's contacts. Where a sphere reaches
+/// The packing profile over `slabs` and `footprint`. Overlapping pairs are taken from the
+/// frame's contacts. Where a sphere reaches
 /// beyond a side wall, its cap beyond the wall's plane is left out. Two parts of the union
 /// beyond the walls are not: the region of a sphere beyond two walls at once, which exists only
 /// where it reaches more than 0.29 R into both (walls that attract hold a particle 0.25 R
@@ -303,22 +326,19 @@ pub fn profile(
     particles: &Particles,
     materials: usize,
     footprint: Footprint,
-    z_min: f64,
-    z_max: f64,
-    levels: usize,
+    slabs: Slabs,
 ) -> Vec<Level> {
-    let dz = (z_max - z_min) / levels as f64;
-    let mut out = empty_levels(materials, z_min, dz, levels);
-    let level_of = |z: f64| ((z - z_min) / dz).floor();
+    let mut out = slabs.empty_levels(materials);
+    let levels = slabs.levels;
     for (i, p) in frame.position.iter().enumerate() {
         let r = particles.radius[i];
         let m = particles.material[i] as usize;
-        let l = level_of(p[2]);
+        let l = slabs.index_of(p[2]);
         if l >= 0.0 && (l as usize) < levels {
             out[l as usize].particles += 1;
         }
-        let first = level_of(p[2] - r).max(0.0) as usize;
-        let last = (level_of(p[2] + r).min(levels as f64 - 1.0)).max(-1.0);
+        let first = slabs.index_of(p[2] - r).max(0.0) as usize;
+        let last = (slabs.index_of(p[2] + r).min(levels as f64 - 1.0)).max(-1.0);
         if last < 0.0 {
             continue;
         }
@@ -335,7 +355,7 @@ pub fn profile(
     for c in frame.contacts.iter().filter(|c| c.gap < 0.0) {
         subtract_lens(c, frame, particles, &mut out);
     }
-    normalise(&mut out, footprint.area * dz);
+    normalise(&mut out, footprint.area * slabs.thickness());
     out
 }
 
@@ -455,7 +475,7 @@ mod tests {
         let (f, p) = simple_cubic(a, n);
         // Slabs spanning whole lattice periods, at arbitrary offsets.
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.5, 4)] {
-            for l in profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z0 + 4.0 * a, levels) {
+            for l in profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), Slabs::new(z0, z0 + 4.0 * a, levels)) {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
             }
         }
@@ -468,24 +488,30 @@ mod tests {
         let (a, n) = (1.0, 6);
         let (f, p) = simple_cubic(a, n);
         for (z0, levels) in [(0.37, 1), (1.13, 2), (0.0, 4)] {
-            for l in centre_profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z0 + 4.0 * a, levels) {
+            for l in
+                centre_profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), Slabs::new(z0, z0 + 4.0 * a, levels))
+            {
                 assert_relative_eq!(l.packing_density, PI / 6.0, max_relative = 1e-12);
             }
         }
         // One sphere of radius 1 centred at z = 1.5 in unit slabs over a unit footprint: all of
         // its 4/3 pi in [1, 2], none in [0, 1] or [2, 3], where the exact measure puts its caps.
         let (one, q) = lattice(vec![[0.0, 0.0, 1.5]], 1.0);
-        let centre: Vec<f64> =
-            centre_profile(&one, &q, 1, Footprint::open(1.0), 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+        let centre: Vec<f64> = centre_profile(&one, &q, 1, Footprint::open(1.0), Slabs::new(0.0, 3.0, 3))
+            .iter()
+            .map(|l| l.packing_density)
+            .collect();
         assert_eq!(centre, vec![0.0, 4.0 / 3.0 * PI, 0.0]);
-        let exact: Vec<f64> =
-            profile(&one, &q, 1, Footprint::open(1.0), 0.0, 3.0, 3).iter().map(|l| l.packing_density).collect();
+        let exact: Vec<f64> = profile(&one, &q, 1, Footprint::open(1.0), Slabs::new(0.0, 3.0, 3))
+            .iter()
+            .map(|l| l.packing_density)
+            .collect();
         let cap = PI * 0.5f64.powi(2) * (3.0 - 0.5) / 3.0;
         assert_relative_eq!(exact[0], cap, max_relative = 1e-12);
         assert_relative_eq!(exact[0] + exact[1] + exact[2], 4.0 / 3.0 * PI, max_relative = 1e-12);
         // Two overlapping spheres count twice by centre, once exactly.
         let (two, w) = lattice(vec![[0.0, 0.0, 1.5], [0.0, 0.0, 1.9]], 1.0);
-        let both = centre_profile(&two, &w, 1, Footprint::open(1.0), 0.0, 3.0, 3);
+        let both = centre_profile(&two, &w, 1, Footprint::open(1.0), Slabs::new(0.0, 3.0, 3));
         assert_relative_eq!(both[1].packing_density, 8.0 / 3.0 * PI, max_relative = 1e-12);
         assert_eq!(both[1].particles, 2);
     }
@@ -509,7 +535,7 @@ mod tests {
         // Whole spheres are counted over a footprint of n x n cells, as with periodic sides;
         // the slabs span whole lattice periods at arbitrary heights.
         for (z0, z1) in [(0.13, 2.13), (1.0, 3.0), (0.71, 1.71)] {
-            let l = &profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), z0, z1, 1)[0];
+            let l = &profile(&f, &p, 1, Footprint::open((n as f64 * a).powi(2)), Slabs::new(z0, z1, 1))[0];
             assert_relative_eq!(l.packing_density, PI / (3.0 * 2f64.sqrt()), max_relative = 1e-12);
         }
     }
@@ -567,7 +593,7 @@ mod tests {
         let (mut f, p) = lattice(vec![[0.0, 0.0, 0.0], [0.0, 0.0, d]], 1.0);
         f.contacts = vec![Contact { a: 0, b: 1, gap: d - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + d) * (2.0 - d).powi(2) / 12.0;
-        let total: f64 = profile(&f, &p, 1, Footprint::open(1.0), -1.0, 1.0 + d, 5)
+        let total: f64 = profile(&f, &p, 1, Footprint::open(1.0), Slabs::new(-1.0, 1.0 + d, 5))
             .iter()
             .map(|l| l.packing_density * (2.0 + d) / 5.0)
             .sum();
@@ -577,7 +603,7 @@ mod tests {
         let dist = (0.81f64 + 0.36 + 0.87 * 0.87).sqrt();
         g.contacts = vec![Contact { a: 0, b: 1, gap: dist - 2.0, normal_force: 0.0, adhesion: 0.0 }];
         let lens = PI * (4.0 + dist) * (2.0 - dist).powi(2) / 12.0;
-        let total: f64 = profile(&g, &q, 1, Footprint::open(1.0), -1.0, 1.87, 3)
+        let total: f64 = profile(&g, &q, 1, Footprint::open(1.0), Slabs::new(-1.0, 1.87, 3))
             .iter()
             .map(|l| l.packing_density * 2.87 / 3.0)
             .sum();
@@ -624,7 +650,7 @@ mod tests {
         let (frame, particles) = lattice(vec![[a, 5.0, 1.5]], r);
         let size = [10.0, 10.0, 3.0];
         let volume = |footprint| {
-            profile(&frame, &particles, 1, footprint, 0.0, 3.0, 3)
+            profile(&frame, &particles, 1, footprint, Slabs::new(0.0, 3.0, 3))
                 .iter()
                 .map(|l| l.packing_density * 100.0)
                 .sum::<f64>()
@@ -633,10 +659,11 @@ mod tests {
         let sphere = 4.0 / 3.0 * PI;
         assert!((volume(Footprint::of_box(size, false)) - (sphere - cap)).abs() < 1e-9 * cap);
         assert!((volume(Footprint::of_box(size, true)) - sphere).abs() < 1e-12);
-        let centre: f64 = centre_profile(&frame, &particles, 1, Footprint::of_box(size, false), 0.0, 3.0, 3)
-            .iter()
-            .map(|l| l.packing_density * 100.0)
-            .sum();
+        let centre: f64 =
+            centre_profile(&frame, &particles, 1, Footprint::of_box(size, false), Slabs::new(0.0, 3.0, 3))
+                .iter()
+                .map(|l| l.packing_density * 100.0)
+                .sum();
         assert!((centre - sphere).abs() < 1e-12);
     }
 
@@ -652,8 +679,8 @@ mod tests {
         let (mut across, _) = lattice(vec![pa, pb], 1.0);
         across.contacts = vec![contact];
         let (want, got) = (
-            profile(&direct, &p, 1, Footprint::open(100.0), 0.5, 4.0, 7),
-            profile(&across, &p, 1, Footprint::open(100.0), 0.5, 4.0, 7),
+            profile(&direct, &p, 1, Footprint::open(100.0), Slabs::new(0.5, 4.0, 7)),
+            profile(&across, &p, 1, Footprint::open(100.0), Slabs::new(0.5, 4.0, 7)),
         );
         for (w, g) in want.iter().zip(&got) {
             assert_relative_eq!(g.packing_density, w.packing_density, max_relative = 1e-12);

@@ -1,7 +1,7 @@
 //! The analysis of one frame as one object: what `cemdem run` prints at its end and what
 //! `cemdem replay` prints for a recorded frame, from the same code.
 
-use super::packing::{Footprint, Level, Measure, profile_by};
+use super::packing::{Footprint, Level, Measure, Slabs, profile_by};
 use super::structure::{Structure, analyse};
 use super::wall_support::{WallSupport, wall_support};
 use crate::frame::{Frame, Particles};
@@ -67,7 +67,7 @@ pub fn report(
         rotational_kinetic_energy_j: frame.rotational_kinetic_energy(particles),
         max_speed_m_per_s: frame.max_speed(),
         levels: if z1 > z0 {
-            profile_by(opts.measure, frame, particles, materials, footprint, z0, z1, opts.levels)
+            profile_by(opts.measure, frame, particles, materials, footprint, Slabs::new(z0, z1, opts.levels))
         } else {
             Vec::new()
         },
