@@ -315,12 +315,12 @@ fn intersection_band(p1: [f64; 3], r1: f64, p2: [f64; 3], r2: f64, d: f64) -> (f
 }
 
 /// The packing profile over `slabs` and `footprint`. Overlapping pairs are taken from the
-/// frame's contacts. Where a sphere reaches
-/// beyond a side wall, its cap beyond the wall's plane is left out. Two parts of the union
-/// beyond the walls are not: the region of a sphere beyond two walls at once, which exists only
-/// where it reaches more than 0.29 R into both (walls that attract hold a particle 0.25 R
-/// deep), is left out twice; and the part of a lens beyond a wall, where two spheres overlap
-/// each other at the wall, is left out with each sphere's cap and not added back.
+/// frame's contacts. Where a sphere reaches beyond a side wall, its cap beyond the wall's plane
+/// is left out. Two parts of the union beyond the walls are not: the region of a sphere beyond
+/// two walls at once, which exists only where it reaches more than 0.29 R into both (walls that
+/// attract hold a particle 0.25 R deep), is left out twice; and the part of a lens beyond a
+/// wall, where two spheres overlap each other at the wall, is left out with each sphere's cap
+/// and not added back.
 pub fn profile(
     frame: &Frame,
     particles: &Particles,
