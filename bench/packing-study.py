@@ -717,7 +717,7 @@ def summarise(rows):
                      f" | {timed('wall_s_adh')} | {timed('wall_s_no')} | {avg('end_s_adh', '{:.1f}')} | {avg('end_s_no', '{:.1f}')} |")
     short = [n for n, (_, se) in summary.items() if not se <= GOAL_SE]
     if short:
-        lines += ["", f"Standard error above the goal of {GOAL_SE:g} (or one seed only): " + ", ".join(short) + "."]
+        lines += ["", f"By each point's own seeds, standard error above the goal of {GOAL_SE:g} (or one seed only): " + ", ".join(short) + "."]
     lines += pooled_spread(by_point)
     with open(SUMMARY, "w") as f:
         f.write("\n".join(lines) + "\n")
