@@ -69,6 +69,8 @@ and docs/packing-study-profiles.svg (those profiles, mean over seeds, a panel pe
 import argparse
 import collections
 import concurrent.futures
+import contextlib
+import fcntl
 import importlib.util
 import json
 import math
@@ -165,6 +167,17 @@ def for_sides(path, sides):
     if sides == "walls":
         return path
     return os.path.join(os.path.dirname(path), os.path.basename(path).replace("packing-study", f"packing-study-{sides}", 1))
+
+
+@contextlib.contextmanager
+def tables_lock():
+    """Drivers split by `--points`/`--seeds` on one machine end at their own times and each
+    reads, extends and writes the shared tables: they take turns, so that none writes its rows
+    over another's."""
+    os.makedirs(WORK, exist_ok=True)
+    with open(os.path.join(WORK, ".tables.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
 
 
 def use_sides(sides):
@@ -1096,38 +1109,39 @@ def main():
                     finished[futures[future]] = future.result()
         if STOPPING:
             sys.exit("stopped: the runs end at their last frames, and the next call resumes them")
-    rows = read_table()
-    for name in chosen:
-        for seed in seeds:
-            paths = []
-            for adhesive in (True, False):
-                key = (name, adhesive, seed)
-                if key not in finished:
-                    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
-                    done = pieces(base)
-                    if complete(cemdem, everything[name], adhesive, done):
-                        finished[key] = done[-1]
-                paths.append(finished.get(key))
-            if all(paths):
-                rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
-                log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
-    profiles = read_profiles()
-    for (name, seed), r in rows.items():
-        for kind, tag in (("adhesive", "adh"), ("plain", "no")):
-            if f"profile_{tag}" in r:
-                profiles[(name, seed, kind)] = r[f"profile_{tag}"]
-            if (name, seed, kind) in profiles:
-                # Derived here from the profile the study keeps, so that the rule reaches every
-                # run, those whose recordings are on another machine too.
-                r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
-    write_table(rows)
-    write_profiles(profiles)
-    # Drawn from the table as written, so that a run measured again draws what the table says.
-    profile_plot(read_profiles())
-    rows = read_table()
-    summary = summarise(rows)
-    plot(summary)
-    print(open(SUMMARY).read())
+    with tables_lock():
+        rows = read_table()
+        for name in chosen:
+            for seed in seeds:
+                paths = []
+                for adhesive in (True, False):
+                    key = (name, adhesive, seed)
+                    if key not in finished:
+                        base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+                        done = pieces(base)
+                        if complete(cemdem, everything[name], adhesive, done):
+                            finished[key] = done[-1]
+                    paths.append(finished.get(key))
+                if all(paths):
+                    rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
+                    log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
+        profiles = read_profiles()
+        for (name, seed), r in rows.items():
+            for kind, tag in (("adhesive", "adh"), ("plain", "no")):
+                if f"profile_{tag}" in r:
+                    profiles[(name, seed, kind)] = r[f"profile_{tag}"]
+                if (name, seed, kind) in profiles:
+                    # Derived here from the profile the study keeps, so that the rule reaches every
+                    # run, those whose recordings are on another machine too.
+                    r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
+        write_table(rows)
+        write_profiles(profiles)
+        # Drawn from the table as written, so that a run measured again draws what the table says.
+        profile_plot(read_profiles())
+        rows = read_table()
+        summary = summarise(rows)
+        plot(summary)
+        print(open(SUMMARY).read())
 
 
 if __name__ == "__main__":
