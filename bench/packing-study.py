@@ -1051,6 +1051,43 @@ def seed_list(text):
     return out
 
 
+def update_tables(cemdem, everything, chosen, seeds, finished, log):
+    """Measures the chosen points' seeds whose two runs are complete (`finished` names the
+    recordings this call ran) into the tables, then rewrites the summary and the plots."""
+    rows = read_table()
+    for name in chosen:
+        for seed in seeds:
+            paths = []
+            for adhesive in (True, False):
+                key = (name, adhesive, seed)
+                if key not in finished:
+                    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+                    done = pieces(base)
+                    if complete(cemdem, everything[name], adhesive, done):
+                        finished[key] = done[-1]
+                paths.append(finished.get(key))
+            if all(paths):
+                rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
+                log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
+    profiles = read_profiles()
+    for (name, seed), r in rows.items():
+        for kind, tag in (("adhesive", "adh"), ("plain", "no")):
+            if f"profile_{tag}" in r:
+                profiles[(name, seed, kind)] = r[f"profile_{tag}"]
+            if (name, seed, kind) in profiles:
+                # Derived here from the profile the study keeps, so that the rule reaches every
+                # run, those whose recordings are on another machine too.
+                r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
+    write_table(rows)
+    write_profiles(profiles)
+    # Drawn from the table as written, so that a run measured again draws what the table says.
+    profile_plot(read_profiles())
+    rows = read_table()
+    summary = summarise(rows)
+    plot(summary)
+    print(open(SUMMARY).read())
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--points", default="all", help="comma-separated point names, or all")
@@ -1110,38 +1147,7 @@ def main():
         if STOPPING:
             sys.exit("stopped: the runs end at their last frames, and the next call resumes them")
     with tables_lock():
-        rows = read_table()
-        for name in chosen:
-            for seed in seeds:
-                paths = []
-                for adhesive in (True, False):
-                    key = (name, adhesive, seed)
-                    if key not in finished:
-                        base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
-                        done = pieces(base)
-                        if complete(cemdem, everything[name], adhesive, done):
-                            finished[key] = done[-1]
-                    paths.append(finished.get(key))
-                if all(paths):
-                    rows[(name, seed)] = row(cemdem, name, everything[name], seed, *paths)
-                    log(f"{name} seed {seed}: ratio {rows[(name, seed)]['ratio']:.3f}")
-        profiles = read_profiles()
-        for (name, seed), r in rows.items():
-            for kind, tag in (("adhesive", "adh"), ("plain", "no")):
-                if f"profile_{tag}" in r:
-                    profiles[(name, seed, kind)] = r[f"profile_{tag}"]
-                if (name, seed, kind) in profiles:
-                    # Derived here from the profile the study keeps, so that the rule reaches every
-                    # run, those whose recordings are on another machine too.
-                    r[f"bed_um_{tag}"] = bed_height_um(profiles[(name, seed, kind)], float(r[f"phi_{tag}"]))
-        write_table(rows)
-        write_profiles(profiles)
-        # Drawn from the table as written, so that a run measured again draws what the table says.
-        profile_plot(read_profiles())
-        rows = read_table()
-        summary = summarise(rows)
-        plot(summary)
-        print(open(SUMMARY).read())
+        update_tables(cemdem, everything, chosen, seeds, finished, log)
 
 
 if __name__ == "__main__":
