@@ -248,6 +248,15 @@ def sets(point, adhesive):
     return point_set[:2] + number + COLUMN + (ADHESIVE if adhesive else PLAIN) + point_set[2:]
 
 
+def kind_of(adhesive):
+    return "adhesive" if adhesive else "plain"
+
+
+def run_base(name, adhesive, seed):
+    """Where one run's recordings go, less the piece number and `.mcap`."""
+    return os.path.join(WORK, name, f"{kind_of(adhesive)}-{seed}")
+
+
 def pieces(base):
     """The recordings of one run, in order: base.mcap, base.1.mcap, ..."""
     out, k = [], 0
@@ -323,7 +332,7 @@ def next_check_steps(point, adhesive, step, t):
 
 def run(cemdem, name, point, adhesive, seed, log):
     """Runs (or continues) one run; returns its last piece once complete."""
-    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+    base = run_base(name, adhesive, seed)
     os.makedirs(os.path.dirname(base), exist_ok=True)
     done = pieces(base)
     while True:
@@ -954,7 +963,7 @@ def settle_check(cemdem, chosen, seeds):
         for seed in seeds:
             pair = {}
             for adhesive in (True, False):
-                done = pieces(os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}"))
+                done = pieces(run_base(name, adhesive, seed))
                 if not done or ended(cemdem, done[-1]) != "finished":
                     continue
                 step, end_t = last_frame(cemdem, done[-1])
@@ -967,7 +976,7 @@ def settle_check(cemdem, chosen, seeds):
                 at = min(k * window, end_t)
                 value = packing_at(cemdem, done, at) if at < end_t else final
                 pair[adhesive] = (value, final)
-                kind = "adhesive" if adhesive else "plain"
+                kind = kind_of(adhesive)
                 print(f"| {name} | {seed} | {kind} | {at:.2f} | {duration:g} | {value:.4f} | {final:.4f} | {value - final:+.4f} |")
             if len(pair) == 2:
                 early, full = pair[True][0] / pair[False][0], pair[True][1] / pair[False][1]
@@ -986,7 +995,7 @@ def flocs(cemdem, chosen, seeds, bed):
     for name in chosen:
         duration = duration_s(everything[name])
         for seed in seeds:
-            done = pieces(os.path.join(WORK, name, f"adhesive-{seed}"))
+            done = pieces(run_base(name, True, seed))
             for k in range(1, 101):
                 report = report_at(cemdem, done, round(k * duration / 100 / FRAME_S) * FRAME_S)
                 if report is None or report["structure"]["largest_cluster"] < bed:
@@ -1014,8 +1023,8 @@ def status(cemdem, chosen, seeds):
         duration = duration_s(point)
         for seed in seeds:
             for adhesive in (True, False):
-                kind = "adhesive" if adhesive else "plain"
-                done = [p for p in pieces(os.path.join(WORK, name, f"{kind}-{seed}")) if ended(cemdem, p) is not None]
+                kind = kind_of(adhesive)
+                done = [p for p in pieces(run_base(name, adhesive, seed)) if ended(cemdem, p) is not None]
                 if not done:
                     waiting += 1
                     continue
@@ -1061,7 +1070,7 @@ def update_tables(cemdem, everything, chosen, seeds, finished, log):
             for adhesive in (True, False):
                 key = (name, adhesive, seed)
                 if key not in finished:
-                    base = os.path.join(WORK, name, f"{'adhesive' if adhesive else 'plain'}-{seed}")
+                    base = run_base(name, adhesive, seed)
                     done = pieces(base)
                     if complete(cemdem, everything[name], adhesive, done):
                         finished[key] = done[-1]
