@@ -39,9 +39,13 @@ Points:
 
 Each run is the column's, with its speed options (bench/column-study.sh: with adhesion the
 half Stokes time floor and the half-step damping velocity, without it the 16x floor), and the
-friction as `--set`. The error those options cost was measured without friction (BENCHMARKS
-"Speed options"); with friction it has not been measured yet, so the study's absolute values
-carry that caveat, its comparisons between points less so.
+friction as `--set`. What those options cost is measured on the reduced paper scene (BENCHMARKS
+"Speed against error on the reduced paper scene"): without friction the half floor makes the
+adhesive bed 0.008 looser on the lowest three levels; with mu_s 0.5 and mu_r 0.1 ("With
+friction", three seeds) 0.022 +- 0.008 looser, which may make a frictional point's ratio about
+0.05 low, while the 16x floor of the runs without adhesion costs 0.0001 there. So the study's
+absolute frictional ratios carry that caveat; its comparisons between points, which share the
+options, less so.
 
 A run ends at its duration (4 s, 8 and 20 s for the taller boxes, 8 s for the narrower mix,
 whose finer beds settle later) or at the first check,
@@ -1106,7 +1110,9 @@ def main():
                              "clinker does (each its own recordings and tables)")
     parser.add_argument("--jobs", type=int, default=1, help="runs at a time")
     parser.add_argument("--list", action="store_true", help="print the points and their --set values")
-    parser.add_argument("--report", action="store_true", help="only rebuild the tables and the plot from the recordings")
+    parser.add_argument("--report", action="store_true", help="only rebuild the tables and the plot: the chosen points' seeds whose recordings are here are "
+                             "measured again, the other rows kept as the table has them (a seed that has not run, as "
+                             "--seeds 99, redraws from the table alone)")
     parser.add_argument("--flocs", type=int, metavar="BED",
                         help="print the flocs in the suspension when the bed first holds BED particles")
     parser.add_argument("--status", action="store_true",
