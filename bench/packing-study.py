@@ -42,8 +42,8 @@ half Stokes time floor and the half-step damping velocity, without it the 16x fl
 friction as `--set`. What those options cost is measured on the reduced paper scene (BENCHMARKS
 "Speed against error on the reduced paper scene"): without friction the half floor makes the
 adhesive bed 0.008 looser on the lowest three levels; with mu_s 0.5 and mu_r 0.1 ("With
-friction", three seeds) 0.022 +- 0.008 looser, which may make a frictional point's ratio about
-0.05 low, while the 16x floor of the runs without adhesion costs 0.0001 there. So the study's
+friction", three seeds) 0.022 +- 0.008 looser, which may make a frictional point's ratio
+0.04-0.05 low, while the 16x floor of the runs without adhesion costs 0.0001 there. So the study's
 absolute frictional ratios carry that caveat; its comparisons between points, which share the
 options, less so.
 
