@@ -10,6 +10,7 @@ over sliding and rolling friction, the initial fill and the size distribution.
     python3 bench/packing-study.py --settle-check     # what the settling rule costs
     python3 bench/packing-study.py --status           # where each run stands, and what is left
     python3 bench/packing-study.py --seeds-table --points mus0.5-mur0.1 --seeds 1-5   # seed by seed
+    python3 bench/packing-study.py --paired --points mus0.5-mur0-fill0.2,mus0.5-mur0 --seeds 1-3  # A - B
     python3 bench/packing-study.py --flocs 390 --points mus0-mur0 --seeds 1   # flocs above the bed
     python3 bench/packing-study.py --sides periodic --points mus0.5-mur0 --seeds 1   # no walls
     python3 bench/packing-study.py --sides attracting --points mus0-mur0 --seeds 1   # clinker walls
@@ -43,9 +44,9 @@ friction as `--set`. What those options cost is measured on the reduced paper sc
 "Speed against error on the reduced paper scene"): without friction the half floor makes the
 adhesive bed 0.008 looser on the lowest three levels; with mu_s 0.5 and mu_r 0.1 ("With
 friction", three seeds) 0.022 +- 0.008 looser, which may make a frictional point's ratio
-0.04-0.05 low, while the 16x floor of the runs without adhesion costs 0.0001 there. So the study's
-absolute frictional ratios carry that caveat; its comparisons between points, which share the
-options, less so.
+0.035-0.05 low (over its bed without adhesion, 0.44-0.62), while the 16x floor of the runs
+without adhesion costs 0.0001 there. So the study's absolute frictional ratios carry that
+caveat; its comparisons between points, which share the options, less so.
 
 A run ends at its duration (4 s, 8 and 20 s for the taller boxes, 8 s for the narrower mix,
 whose finer beds settle later) or at the first check,
@@ -800,6 +801,38 @@ def seeds_table(chosen, seeds):
         print("| " + " | ".join(cells) + " |")
 
 
+
+# The columns that `paired` compares seed by seed: the ratio, both beds, and where in the
+# cross-section the ratio moves.
+PAIRED_COLUMNS = ["ratio", "phi_adh", "phi_no", "ratio_edge", "ratio_core"]
+
+
+def paired(chosen, seeds):
+    """STUDIES.md's paired comparisons, from the committed table alone: the first chosen point
+    minus each other one over the seeds both have, per column of PAIRED_COLUMNS, each seed's
+    difference and their mean +- its standard error. A seed moves every point of a scene alike,
+    so the paired difference is sharper than the difference of the two means."""
+    by_point = rows_by_point(read_table())
+    rows = {name: {int(r["seed"]): r for r in by_point.get(name, []) if int(r["seed"]) in seeds} for name in chosen}
+    first = chosen[0]
+    print("| " + first + " minus | seeds | " + " | ".join(PAIRED_COLUMNS) + " |")
+    print("| --- | --- |" + " ---: |" * len(PAIRED_COLUMNS))
+    for other in chosen[1:]:
+        common = sorted(set(rows[first]) & set(rows[other]))
+        if not common:
+            continue
+        cells = [other, ",".join(map(str, common))]
+        for column in PAIRED_COLUMNS:
+            values = [rows[first][s][column] for s in common] + [rows[other][s][column] for s in common]
+            if "" in values:
+                cells.append("")
+                continue
+            d = [float(rows[first][s][column]) - float(rows[other][s][column]) for s in common]
+            m, se = mean_se(d)
+            each = ", ".join(f"{x:+.3f}" for x in d)
+            cells.append(f"{m:+.3f}" + (f" +- {se:.3f} ({each})" if len(d) > 1 else ""))
+        print("| " + " | ".join(cells) + " |")
+
 def fill_title(fill):
     """A panel's title: its fill at insertion."""
     return "the paper scene's fill at insertion (about 0.26)" if fill == 1.0 else f"{fill:g} of that fill"
@@ -1119,6 +1152,8 @@ def main():
                         help="print where each run of the points and seeds stands and how long it has at most to go")
     parser.add_argument("--seeds-table", action="store_true",
                         help="print the points' ratios seed by seed from the committed table, against the periodic column's")
+    parser.add_argument("--paired", action="store_true",
+                        help="print the first point minus each other one, seed by seed over the seeds both have, from the committed table")
     parser.add_argument("--settle-check", action="store_true",
                         help="print what ending at the settling rule would have cost the runs that went their full length")
     args = parser.parse_args()
@@ -1135,6 +1170,9 @@ def main():
         return
     if args.seeds_table:
         seeds_table(chosen, seed_list(args.seeds))
+        return
+    if args.paired:
+        paired(chosen, seed_list(args.seeds))
         return
     if not os.path.exists(cemdem):
         subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True)
