@@ -45,7 +45,7 @@ friction as `--set`. What those options cost is measured on the reduced paper sc
 adhesive bed 0.008 looser on the lowest three levels; with mu_s 0.5 and mu_r 0.1 ("With
 friction", three seeds) 0.022 +- 0.008 looser, which may make a frictional point's ratio
 0.035-0.05 low (over its bed without adhesion, 0.44-0.62), while the 16x floor of the runs
-without adhesion costs 0.0001 there. So the study's absolute frictional ratios carry that
+without adhesion costs +0.002 +- 0.001 there (three seeds). So the study's absolute frictional ratios carry that
 caveat; its comparisons between points, which share the options, less so.
 
 A run ends at its duration (4 s, 8 and 20 s for the taller boxes, 8 s for the narrower mix,
@@ -801,7 +801,6 @@ def seeds_table(chosen, seeds):
         print("| " + " | ".join(cells) + " |")
 
 
-
 # The columns that `paired` compares seed by seed: the ratio, both beds, and where in the
 # cross-section the ratio moves.
 PAIRED_COLUMNS = ["ratio", "phi_adh", "phi_no", "ratio_edge", "ratio_core"]
@@ -820,11 +819,11 @@ def paired(chosen, seeds):
     for other in chosen[1:]:
         common = sorted(set(rows[first]) & set(rows[other]))
         if not common:
+            print(f"| {other} | none in common | " + " | ".join("" for _ in PAIRED_COLUMNS) + " |")
             continue
         cells = [other, ",".join(map(str, common))]
         for column in PAIRED_COLUMNS:
-            values = [rows[first][s][column] for s in common] + [rows[other][s][column] for s in common]
-            if "" in values:
+            if any(rows[name][s][column] == "" for name in (first, other) for s in common):
                 cells.append("")
                 continue
             d = [float(rows[first][s][column]) - float(rows[other][s][column]) for s in common]
@@ -832,6 +831,7 @@ def paired(chosen, seeds):
             each = ", ".join(f"{x:+.3f}" for x in d)
             cells.append(f"{m:+.3f}" + (f" +- {se:.3f} ({each})" if len(d) > 1 else ""))
         print("| " + " | ".join(cells) + " |")
+
 
 def fill_title(fill):
     """A panel's title: its fill at insertion."""
